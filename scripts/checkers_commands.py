@@ -301,7 +301,7 @@ def _looks_like_quiet_move(text: str) -> bool:
 
 
 def demo(games: int | None = None, seed: int = 0) -> None:
-    """The shipped net vs the heuristic, both alpha-beta depth 4, from balanced openings x 2 colours."""
+    """The shipped net vs the heuristic, both alpha-beta depth 4, from ACF ballots x 2 colours."""
     from engine.registry import load_game
     from eval.tournament import Tournament, TournamentConfig
     g = load_game("checkers")
@@ -320,7 +320,7 @@ def demo(games: int | None = None, seed: int = 0) -> None:
     except TdplayError as e:
         print(f"checkers demo: {e}")
         return
-    print(f"{n_open} balanced 3-move openings x 2 colours")
+    print(f"{n_open} ACF three-move ballots x 2 colours")
     print("\n".join(summary.lines()) + f"  [{time.perf_counter() - t0:.0f} s]", flush=True)
 
 

@@ -1,5 +1,5 @@
 """Checkers learner: numba TD update == torch autograd, material warm start, determinism/resume,
-the one model format through both agent specs, balanced-opening matches."""
+the one model format through both agent specs, matches from the ACF ballots."""
 from __future__ import annotations
 
 import numpy as np
@@ -169,9 +169,13 @@ def test_opening_games_and_match():
     assert s1 == s2 and s1.turn == 1 and len(s1.history) >= 1
     assert G.new_initial_state(np.random.default_rng(5)) == G.new_initial_state()
     with pytest.raises(TdplayError):
-        Checkers(openings="acf")
+        Checkers(openings="ballots")
+    deck = Checkers(openings="acf")
+    assert deck.new_initial_state(np.random.default_rng(5)) == deck.new_initial_state(np.random.default_rng(5))
     ops = G.default_openings()
-    assert len(ops) == 246 and all(G.from_text(o).turn == 1 for o in ops)  # White to move after 3 plies
+    # 156 ACF ballots (White to move after 3 moves), then their 156 four-move extensions (Black to move)
+    assert len(ops) == 312 and len(set(ops)) == 312
+    assert all(G.from_text(o).turn == 1 for o in ops[:156]) and all(G.from_text(o).turn == 0 for o in ops[156:])
     from eval.tournament import Tournament, TournamentConfig
     cfg = TournamentConfig(agents=["alphabeta:depth=1", "alphabeta:depth=3"], games=4, openings=ops[:2],
                            bootstrap=0)

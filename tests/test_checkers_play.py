@@ -84,6 +84,6 @@ def test_play_subprocess_and_errors():
 def test_demo_runs(capsys):
     demo(2, 0)
     out = capsys.readouterr().out
-    assert "1 balanced 3-move openings x 2 colours" in out and "alphabeta:depth=4" in out
+    assert "1 ACF three-move ballots x 2 colours" in out and "alphabeta:depth=4" in out
 
 

@@ -161,15 +161,63 @@ def test_agents(tmp_path):
         make_alphabeta_agent(G, depth="2", eval="magic")
 
 
-def test_openings_file():
+def _all_3ply_openings() -> set[tuple[str, ...]]:
+    s0 = G.new_initial_state()
+    out = set()
+    for m1 in G.legal_moves(s0):
+        s1 = G.afterstate(s0, m1)
+        for m2 in G.legal_moves(s1):
+            s2 = G.afterstate(s1, m2)
+            for m3 in G.legal_moves(s2):
+                out.add((str(m1), str(m2), str(m3)))
+    return out
+
+
+def test_openings_file_lists_every_3ply_opening():
     from games.checkers.openings import load_openings
 
     ops = load_openings()
-    assert len(ops) >= 100
-    for moves in ops[:50]:
-        s = G.new_initial_state()
-        for t in moves:
-            s = G.afterstate(s, G.parse_move(s, t))
+    assert len(ops) == 302 and {tuple(m) for m in ops} == _all_3ply_openings()
+    assert len(load_openings(max_abs_score=30)) == 246
+
+
+def test_acf_three_move_deck():
+    from games.checkers.openings import acf_ballots
+
+    every = acf_ballots(include_barred=True)
+    deck = acf_ballots()
+    assert [b.number for b in every] == list(range(1, 175))
+    assert len(deck) == 156 and sum(b.status == "deck-2003" for b in deck) == 12
+    barred = [b.number for b in every if not b.in_deck]
+    assert barred == [3, 13, 26, 35, 44, 45, 48, 52, 77, 88, 94, 109, 114, 137, 145, 156, 168, 171]
+    # every ballot is a legal 3-ply opening, and the ACF numbers follow the moves' square numbers
+    legal = _all_3ply_openings()
+    assert all(b.moves in legal for b in every)
+    key = [[tuple(int(x) for x in m.replace("x", "-").split("-")) for m in b.moves] for b in every]
+    assert key == sorted(key)
+    assert len({G.to_text(G.opening_state(b.moves)) for b in every}) == 174
+    by_number = {b.number: b for b in every}
+    assert by_number[46].moves == ("9-14", "23-18", "14x23") and by_number[46].in_deck
+    assert by_number[153].moves == ("11-16", "23-19", "16x23") and by_number[153].status == "deck-2003"
+    assert by_number[171].moves == ("12-16", "23-19", "16x23") and by_number[171].status == "barred"
+    # the seven first moves of Black all appear in the deck
+    assert {b.moves[0] for b in deck} == {"9-13", "9-14", "10-14", "10-15", "11-15", "11-16", "12-16"}
+
+
+def test_four_move_ballots_extend_the_deck():
+    from games.checkers.openings import acf_ballots, four_move_ballots, generate_four_move
+
+    deck = acf_ballots()
+    four = four_move_ballots()
+    assert [n for n, _ in four] == [b.number for b in deck]
+    for b, (_, moves) in zip(deck, four):
+        assert moves[:3] == b.moves
+        s = G.opening_state(b.moves)
+        assert moves[3] in {str(m) for m in G.legal_moves(s)}
+    assert len({G.to_text(G.opening_state(m)) for _, m in four}) == 156
+    # the stored file is what the documented generator writes (checked on its first rows)
+    head = generate_four_move(seed=1, limit=4)
+    assert [(n, tuple(m)) for n, m, _ in head] == four[:4]
 
 
 def test_game_protocol_and_encoder_hook():

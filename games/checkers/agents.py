@@ -8,7 +8,7 @@ MLP that the alpha-beta search evaluates. ``td:model=PATH,ply=N[,time=S]`` reach
 through ``Checkers.make_search`` (``NetSearch`` below).
 
 The agent is deterministic for a given position and history (the transposition table is cleared
-at ``reset``); seat rotation and balanced openings (``games.checkers.openings``) give variety.
+at ``reset``); seat rotation and the ACF opening ballots (``games.checkers.openings``) give variety.
 """
 from __future__ import annotations
 

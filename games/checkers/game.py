@@ -108,8 +108,8 @@ class Checkers(GameBase):
         rules = str(rules).lower()
         if rules not in ("wcdf", "openspiel"):
             raise TdplayError(f"checkers: unknown rules {rules!r}; use 'wcdf' or 'openspiel'")
-        if openings not in (None, "", "none", "balanced", "all"):
-            raise TdplayError(f"checkers: openings must be 'balanced', 'all' or none, got {openings!r}")
+        if openings not in (None, "", "none", "acf", "balanced", "all"):
+            raise TdplayError(f"checkers: openings must be 'acf', 'balanced', 'all' or none, got {openings!r}")
         self.rules = rules
         self.openings = None if openings in (None, "", "none") else openings
         self._opening_list = None
@@ -139,10 +139,11 @@ class Checkers(GameBase):
         return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
 
     def default_openings(self) -> list[str]:
-        """The balanced 3-move openings as FEN, in file order: ``tdplay arena checkers`` plays opening k
-        in both games of pair k, colours swapped (see games.checkers.openings)."""
-        from games.checkers.openings import load_openings
-        return [self.to_text(self.opening_state(moves)) for moves in load_openings(max_abs_score=30)]
+        """Match openings as FEN: the 156 ACF three-move ballots in ACF order, then their 156
+        four-move extensions (``games.checkers.openings.match_openings``). ``tdplay arena checkers``
+        plays opening k in both games of pair k, colours swapped: 312 games are the ACF deck."""
+        from games.checkers.openings import match_openings
+        return [self.to_text(self.opening_state(moves)) for moves in match_openings()]
 
     def opening_state(self, moves) -> CheckersState:
         """The position after a list of moves (text) from the start, with its draw history."""
@@ -157,13 +158,17 @@ class Checkers(GameBase):
 
     def new_initial_state(self, rng: np.random.Generator | None = None) -> CheckersState:
         """The start position; with ``openings`` set and an ``rng`` given, the position after a
-        random three-move opening (``balanced``: |stored score| <= 30, see games.checkers.openings).
+        random opening: ``acf`` a ballot of the ACF deck, ``balanced`` a 3-ply opening with
+        |stored score| <= 30, ``all`` any 3-ply opening (see games.checkers.openings).
         The arena draws the two games of a pair from the same rng stream, so both games of a pair
         start from the same opening with colours swapped."""
         if self.openings and rng is not None:
             if self._opening_list is None:
-                from games.checkers.openings import load_openings
-                self._opening_list = load_openings(max_abs_score=30 if self.openings == "balanced" else None)
+                from games.checkers.openings import acf_ballots, load_openings
+                if self.openings == "acf":
+                    self._opening_list = [list(b.moves) for b in acf_ballots()]
+                else:
+                    self._opening_list = load_openings(max_abs_score=30 if self.openings == "balanced" else None)
             return self.opening_state(self._opening_list[int(rng.integers(len(self._opening_list)))])
         return self.make_state(INITIAL_B, INITIAL_W, 0, BLACK)
 

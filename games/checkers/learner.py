@@ -6,7 +6,8 @@ on one flat float32 array (torch layout ``W0 (H, 134), b0, W1 (1, H), b1``) that
 directly, so the searching players always use the current weights.
 
 Self-play: each game starts from a random three-move opening of ``games/checkers/data/openings_3ply.txt``
-(the balanced subset, |stored score| <= ``max_abs_score``), then ``random_plies`` uniformly random
+(the balanced subset, |stored score| <= ``max_abs_score``: 246 of the 302, a wider set than the ACF
+deck that matches use), then ``random_plies`` uniformly random
 plies; after that both sides play the move of a depth-``depth`` alpha-beta (captures searched to
 quiescence) on the current net. Games end by the WCDF rules (no move, 40-move rule, threefold
 repetition) or as a draw after ``max_plies`` plies. A whole game is one numba call.
@@ -417,9 +418,9 @@ class CheckersTDLearner:
 
     @property
     def eval_game(self):
-        """The game the trainer should evaluate on: balanced random openings (see Checkers(openings=))."""
+        """The game the trainer should evaluate on: random ACF deck ballots (see Checkers(openings=))."""
         from games.checkers import Checkers
-        return Checkers(rules=self.game.rules, openings="balanced")
+        return Checkers(rules=self.game.rules, openings="acf")
 
     def save_model(self, path: str) -> None:
         from engine.value import save_model

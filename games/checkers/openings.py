@@ -1,22 +1,79 @@
-"""Three-move openings for arenas (see the header of data/openings_3ply.txt)."""
+"""Openings for checkers matches and self-play.
+
+* ``acf_ballots()`` — the ACF three-move list (``data/acf_3move.txt``): 174 numbered openings, 156 of
+  them the official tournament deck, 18 barred. This is what matches are played from.
+* ``four_move_ballots()`` — each deck ballot followed by one of White's replies
+  (``data/acf_4move.txt``): a second, disjoint set of 156 balanced openings, so that a match can
+  exceed the deck's 312 games without replaying a game (the searches are deterministic).
+* ``load_openings()`` — every distinct 3-ply opening (``data/openings_3ply.txt``, perft(3) = 302) with
+  a depth-10 score; the self-play learner draws its starting positions from the balanced ones.
+"""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
-DATA = Path(__file__).parent / "data" / "openings_3ply.txt"
+from engine.game import TdplayError
+
+DATA_DIR = Path(__file__).parent / "data"
+DATA = DATA_DIR / "openings_3ply.txt"
+ACF_DATA = DATA_DIR / "acf_3move.txt"
+FOUR_MOVE_DATA = DATA_DIR / "acf_4move.txt"
+DECK_STATUSES = ("deck", "deck-2003")
+
+
+@dataclass(frozen=True)
+class Ballot:
+    """One opening of the ACF list: its number, moves (Black, White, Black) and status."""
+
+    number: int
+    moves: tuple[str, ...]
+    status: str          # "deck", "deck-2003" (admitted in 2003) or "barred"
+    score: int           # our depth-10 material score for White, for information
+
+    @property
+    def in_deck(self) -> bool:
+        return self.status in DECK_STATUSES
+
+
+def _rows(path: Path) -> list[list[str]]:
+    rows = []
+    for line in path.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            rows.append([f.strip() for f in line.split(";")])
+    return rows
+
+
+def acf_ballots(include_barred: bool = False) -> list[Ballot]:
+    """The ACF three-move ballots in ACF order: the 156 of the deck, or all 174 with the barred."""
+    out = []
+    for number, moves, status, score in _rows(ACF_DATA):
+        b = Ballot(int(number), tuple(moves.split()), status, int(score))
+        if include_barred or b.in_deck:
+            out.append(b)
+    return out
+
+
+def four_move_ballots() -> list[tuple[int, tuple[str, ...]]]:
+    """(ACF number, four moves) for each deck ballot: the ballot and White's stored reply."""
+    return [(int(number), tuple(moves.split())) for number, moves, _score in _rows(FOUR_MOVE_DATA)]
+
+
+def match_openings() -> list[list[str]]:
+    """The openings of a checkers match, as move lists: the 156 deck ballots in ACF order, then
+    their 156 four-move extensions. A match plays opening k in games 2k and 2k+1 with colours
+    swapped, so 312 games are exactly the deck and 624 add the four-move set."""
+    return [list(b.moves) for b in acf_ballots()] + [list(m) for _, m in four_move_ballots()]
 
 
 def load_openings(max_abs_score: int | None = None) -> list[list[str]]:
-    """Each opening as its three moves, e.g. ``["11-15", "23-19", "8-11"]``.
+    """Each distinct 3-ply opening as its three moves, e.g. ``["11-15", "23-19", "8-11"]``.
 
     ``max_abs_score`` keeps only openings whose stored depth-10 material search score (side to
     move after the opening, i.e. White) is within that bound.
     """
     out = []
-    for line in DATA.read_text().splitlines():
-        if not line.strip() or line.startswith("#"):
-            continue
-        moves_s, score_s = line.split(";")
+    for moves_s, score_s in _rows(DATA):
         if max_abs_score is not None and abs(int(score_s)) > max_abs_score:
             continue
         out.append(moves_s.split())
@@ -41,4 +98,40 @@ def generate(depth: int = 10) -> list[tuple[list[str], int]]:
                 ab.reset()
                 r = ab.search(g, s3, depth=depth)
                 rows.append(([str(m1), str(m2), str(m3)], r.value))
+    return rows
+
+
+def generate_four_move(seed: int = 1, depth: int = 10, max_abs_score: int = 30,
+                       limit: int | None = None) -> list[tuple[int, list[str], int]]:
+    """For each deck ballot, one White reply drawn uniformly (numpy ``default_rng(seed)``, in ACF
+    order) among the replies whose depth-``depth`` material score for Black stays within
+    ``max_abs_score`` (no reply that simply drops a man) and whose position no earlier row reached
+    (ballots transpose); rows (ACF number, moves, score).
+    ``limit`` stops after that many ballots (the rows are those of the full run's start)."""
+    import numpy as np
+
+    from games.checkers import Checkers
+    from games.checkers.search import AlphaBeta
+
+    g = Checkers()
+    ab = AlphaBeta(tt_bits=18)
+    rng = np.random.default_rng(seed)
+    rows = []
+    seen: set[str] = set()
+    for b in acf_ballots()[:limit]:
+        s = g.opening_state(b.moves)
+        cands = []
+        for m in g.legal_moves(s):
+            t = g.afterstate(s, m)
+            if g.to_text(t) in seen:   # a transposition of an earlier row's position
+                continue
+            ab.reset()
+            v = ab.search(g, t, depth=depth).value
+            if abs(v) <= max_abs_score:
+                cands.append((str(m), v))
+        if not cands:
+            raise TdplayError(f"ACF ballot {b.number}: no reply within {max_abs_score}")
+        m, v = cands[int(rng.integers(len(cands)))]
+        seen.add(g.to_text(g.afterstate(s, g.parse_move(s, m))))
+        rows.append((b.number, list(b.moves) + [m], v))
     return rows
