@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from backgammon_helpers import G, random_game_states  # noqa: E402
 
 from engine.encoding import Encoder  # noqa: E402
-from engine.game import Outcome  # noqa: E402
+from engine.game import Outcome, TdplayError  # noqa: E402
 from games.backgammon import kernels as K  # noqa: E402
 from games.backgammon.encoding import HEADS, Tesauro198, equity  # noqa: E402
 
@@ -124,6 +124,100 @@ def test_td_step_matches_torch_autograd():
     for k in range(5):
         np.testing.assert_allclose(kE[2][k], traces[2][k, k], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(kE[3][k], traces[3][k, k], rtol=1e-10, atol=1e-12)
+
+
+def test_td0_step_is_the_lambda_zero_step():
+    """The trace-free sparse TD(0) kernel makes exactly td_update's step at lam = 0 (tested above
+    against torch autograd)."""
+    rng = np.random.default_rng(4)
+    H = 7
+    W = [rng.normal(0, .3, (H, 198)), rng.normal(0, .3, H), rng.normal(0, .3, (5, H)), rng.normal(0, .3, 5)]
+    x = Tesauro198().encode(random_game_states(rng, 1)[9:10])[0].astype(np.float64)
+    y_next = rng.uniform(0, 1, 5)
+    a = [w.copy() for w in W]
+    b = [w.copy() for w in W]
+    traces = [rng.normal(0, 1, (5, H, 198)), rng.normal(0, 1, (5, H)), rng.normal(0, 1, (5, H)), rng.normal(0, 1, 5)]
+    ta = K.td_update(*a, *traces, x, y_next, 0.05, 0.0)   # lam = 0: old traces are forgotten
+    tb = K.td0_update(*b, x, y_next, 0.05)
+    assert ta == pytest.approx(tb, rel=1e-12)
+    assert not np.array_equal(a[0], W[0])
+    for p, q in zip(a, b):
+        np.testing.assert_allclose(p, q, rtol=1e-10, atol=1e-13)
+
+
+def test_mirror_swaps_colours_and_heads():
+    rng = np.random.default_rng(2)
+    states = random_game_states(rng, 1)[3:40]
+    enc = Tesauro198()
+    for s in states:
+        board = np.frombuffer(s.board, np.int8).reshape(2, 25)
+        turn = 0 if s.turn < 0 else s.turn
+        x = np.empty(198, np.float32)
+        xm = np.empty(198, np.float32)
+        K.encode_row(board[0], board[1], turn, x)
+        K.encode_row(board[1], board[0], 1 - turn, xm)
+        # colour swap: the blocks change places with the points reversed, the side units swap
+        pts0, pts1 = x[:96].reshape(24, 4), x[98:194].reshape(24, 4)
+        np.testing.assert_array_equal(xm[:96].reshape(24, 4), pts1[::-1])
+        np.testing.assert_array_equal(xm[98:194].reshape(24, 4), pts0[::-1])
+        assert (xm[96], xm[97], xm[194], xm[195]) == (x[194], x[195], x[96], x[97])
+        assert (xm[196], xm[197]) == (x[197], x[196])
+        np.testing.assert_array_equal(enc.encode([s])[0], x)
+    y = np.array([0.7, 0.2, 0.05, 0.1, 0.01])
+    ym = np.empty(5)
+    K.mirror_heads_into(y, ym)
+    np.testing.assert_allclose(ym, [0.3, 0.1, 0.01, 0.2, 0.05])
+    assert equity(ym) == pytest.approx(-equity(y))
+
+
+def test_td0_mirror_learner_and_start_from(tmp_path):
+    from games.backgammon.learner import BackgammonTDLearner
+
+    a = BackgammonTDLearner(hidden=10, init_seed=3, lam=0.0, mirror=True)
+    b = BackgammonTDLearner(hidden=10, init_seed=3, lam=0.0, mirror=True)
+    plain = BackgammonTDLearner(hidden=10, init_seed=3, lam=0.0)
+    for L in (a, b, plain):
+        L.play_episodes(60, seed=9)
+    assert np.array_equal(a.W1, b.W1) and not np.array_equal(a.W1, plain.W1)
+    assert a.config()["mirror"] is True and a.config()["lambda"] == 0.0
+    # a run can start from a model file's weights (the game counter, hence alpha, starts at 0)
+    path = tmp_path / "start.pt"
+    a.save_model(str(path))
+    c = BackgammonTDLearner(hidden=10, start_from=str(path), alpha=0.02)
+    assert np.array_equal(c.W1, a.W1) and c.games == 0 and c.alpha() == 0.02
+    from engine.game import TdplayError
+    with pytest.raises(TdplayError, match="hidden"):
+        BackgammonTDLearner(hidden=12, start_from=str(path))
+    with pytest.raises(TdplayError):
+        BackgammonTDLearner(start_from=str(tmp_path / "missing.pt"))
+
+
+def test_a_checkpoint_from_before_new_settings_resumes(tmp_path):
+    """A run checkpointed before ``mirror``/``start_from`` existed resumes while they keep their
+    defaults, and is refused when one is changed."""
+    from games.backgammon.learner import BackgammonTDLearner
+    from training.checkpoint import load_checkpoint, save_checkpoint
+    from training.trainer import SelfPlayTrainer, TrainConfig
+
+    def trainer(games, **kw):
+        cfg = TrainConfig(games=games, chunk=10, checkpoint_every=10, out=str(tmp_path), seed=1,
+                          tensorboard=False, progress=False, eval_every=0)
+        return SelfPlayTrainer(G, BackgammonTDLearner(hidden=5, **kw), cfg)
+
+    trainer(10).run()
+    ck_path = tmp_path / "checkpoint.pt"
+    ck = load_checkpoint(str(ck_path), game="backgammon", encoder="tesauro198_v1")
+    for k in ("mirror", "start_from"):   # as an older version wrote it
+        del ck["config"]["learner"][k]
+        del ck["learner"]["config"][k]
+    save_checkpoint(str(ck_path), game="backgammon", encoder="tesauro198_v1", learner_state=ck["learner"],
+                    config=ck["config"], games_played=ck["games_played"], chunks_done=ck["chunks_done"],
+                    extra=ck["extra"])
+    with pytest.raises(TdplayError, match="mirror"):
+        trainer(20, mirror=True).run(resume=True)
+    t = trainer(20)
+    t.run(resume=True)
+    assert t.games_played == 20
 
 
 def test_training_smoke_deterministic(tmp_path):

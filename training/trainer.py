@@ -73,9 +73,14 @@ class SelfPlayTrainer:
         ck = load_checkpoint(self.checkpoint_path, game=self.game.name, encoder=self.learner.encoder_name)
         cfg = ck["config"]
         mine = json.loads(json.dumps({"learner": self.learner.config(), "seed": self.cfg.seed, "chunk": self.cfg.chunk}))
+        saved = dict(cfg.get("learner", {}))
+        for k, v in self._defaults_of_new_settings(saved).items():  # settings added after the run began
+            if k in mine["learner"] and mine["learner"][k] == v:
+                saved[k] = v
+        cfg = {**cfg, "learner": saved}
         if cfg != mine:
-            diff = sorted(k for k in set(cfg.get("learner", {})) | set(mine["learner"])
-                          if cfg.get("learner", {}).get(k) != mine["learner"].get(k))
+            diff = sorted(k for k in set(saved) | set(mine["learner"])
+                          if saved.get(k) != mine["learner"].get(k))
             if cfg.get("seed") != mine["seed"]:
                 diff.append("seed")
             if cfg.get("chunk") != mine["chunk"]:
@@ -119,7 +124,7 @@ class SelfPlayTrainer:
     def evaluate(self) -> dict[str, Any]:
         from eval.arena import Arena
         cfg = self.cfg
-        # a learner may evaluate on a variant of its game (checkers: random balanced openings, since two
+        # a learner may evaluate on a variant of its game (checkers: random ACF ballots, since two
         # deterministic agents from the start position would replay the same two games)
         arena = Arena(getattr(self.learner, "eval_game", self.game), seed=chunk_seed(cfg.seed + 1, self.chunks_done))
         agent = self.learner.make_agent()
@@ -138,6 +143,15 @@ class SelfPlayTrainer:
                 "ci": round(r.points_ci, 4), "score": round(r.score, 4)}
 
     # -- the loop -------------------------------------------------------------------------------
+    def _defaults_of_new_settings(self, saved: dict[str, Any]) -> dict[str, Any]:
+        """Constructor defaults of the learner's settings that a checkpoint's config does not name:
+        a checkpoint written before a setting existed resumes when that setting is left at its default."""
+        import inspect
+
+        params = inspect.signature(type(self.learner)).parameters
+        return {k: json.loads(json.dumps(p.default)) for k, p in params.items()
+                if k not in saved and p.default is not inspect.Parameter.empty}
+
     def run(self, resume: bool = False) -> dict[str, Any]:
         cfg = self.cfg
         os.makedirs(self.out, exist_ok=True)

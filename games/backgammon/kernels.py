@@ -413,6 +413,67 @@ def td_update(W1, b1, W2, b2, eW1, eb1, eW2, eb2, x, y_next, alpha, lam):
     return tot
 
 
+@njit(cache=True, fastmath=True)
+def td0_update(W1, b1, W2, b2, x, y_next, alpha):
+    """One TD(0) step at input x: w <- w + alpha * sum_k (y_next[k] - y_k(x)) * grad_w y_k(x).
+
+    The same step as ``td_update`` with lam = 0 and no traces, but it touches only the columns of W1
+    whose input is non-zero (about 30 of 198 in backgammon), so it costs H * 30 instead of K * H * 198
+    multiply-adds. Returns sum_k |delta_k|."""
+    H = W1.shape[0]
+    D = W1.shape[1]
+    K = W2.shape[0]
+    nz = np.empty(D, np.int64)
+    m = 0
+    for i in range(D):
+        if x[i] != 0:
+            nz[m] = i
+            m += 1
+    h = np.empty(H, W1.dtype)
+    for j in range(H):
+        a = b1[j]
+        for q in range(m):
+            i = nz[q]
+            a += W1[j, i] * x[i]
+        h[j] = _sigmoid(a)
+    delta = np.empty(K, W1.dtype)
+    g = np.empty(K, W1.dtype)
+    tot = 0.0
+    for k in range(K):
+        a = b2[k]
+        for j in range(H):
+            a += W2[k, j] * h[j]
+        y = _sigmoid(a)
+        delta[k] = y_next[k] - y
+        g[k] = y * (1.0 - y)
+        tot += abs(delta[k])
+    for j in range(H):
+        s = 0.0
+        for k in range(K):
+            s += delta[k] * g[k] * W2[k, j]   # W2 before its update, as in td_update
+        s *= alpha * h[j] * (1.0 - h[j])
+        b1[j] += s
+        for q in range(m):
+            i = nz[q]
+            W1[j, i] += s * x[i]
+    for k in range(K):
+        ad = alpha * delta[k] * g[k]
+        b2[k] += ad
+        for j in range(H):
+            W2[k, j] += ad * h[j]
+    return tot
+
+
+@njit(cache=True, inline="always")
+def mirror_heads_into(y, out):
+    """Heads of the colour-swapped position: P0 wins <-> P1 wins, win gammons <-> lose gammons."""
+    out[0] = 1.0 - y[0]
+    out[1] = y[3]
+    out[2] = y[4]
+    out[3] = y[1]
+    out[4] = y[2]
+
+
 @njit(cache=True, inline="always")
 def _result_points(winner_row, loser_row):
     """Points won: 1 single, 2 gammon, 3 backgammon (loser's rows in own numbering)."""
@@ -447,7 +508,7 @@ def _targets_into(winner, pts, out):
 
 
 @njit(cache=True, fastmath=True)
-def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board):
+def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror):
     """Play one greedy 1-ply self-play game, learning online with TD(lambda); weights updated in place.
 
     At each decision all distinct plays are generated, their afterstates encoded (the side-to-move
@@ -457,13 +518,16 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board):
     heads y(x_{t+1}) (towards the exact 0/1 result heads when the game ends); afterstates that end the
     game are scored with their exact result. The opening roll is one die per side, ties re-rolled.
     ``start_board`` (2, 25) int8 is the starting position. Numba's RNG is seeded with ``seed``.
+    With lam = 0 the trace-free ``td0_update`` is used (the same step, far cheaper). With ``mirror``
+    every update is made a second time on the colour-swapped afterstate towards the colour-swapped
+    target (its own traces), which teaches the net the game's colour symmetry and doubles the updates.
 
     Returns (player-0 points, decisions, sum of |delta| over heads and updates, number of updates)."""
     np.random.seed(seed)
     H = W1.shape[0]
     D = W1.shape[1]
     K = W2.shape[0]
-    eW1 = np.zeros((K, H, D), W1.dtype)
+    eW1 = np.zeros((K, H, D) if lam > 0.0 else (1, 1, 1), W1.dtype)
     eb1 = np.zeros((K, H), W1.dtype)
     eW2 = np.zeros((K, H), W1.dtype)
     eb2 = np.zeros(K, W1.dtype)
@@ -482,9 +546,15 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board):
     anych = np.zeros(5, np.bool_)
     steps = np.zeros((4, 2), np.int8)
     dbuf = np.zeros(4, np.int64)
+    mW1 = np.zeros((K, H, D) if (mirror and lam > 0.0) else (1, 1, 1), W1.dtype)
+    mb1 = np.zeros((K, H), W1.dtype)
+    mW2 = np.zeros((K, H), W1.dtype)
+    mb2 = np.zeros(K, W1.dtype)
     X = np.empty((256, D), W1.dtype)
     x_prev = np.zeros(D, W1.dtype)
+    xm_prev = np.zeros(D, W1.dtype)
     tgt = np.zeros(K, W1.dtype)
+    tgt_m = np.zeros(K, W1.dtype)
     board = start_board.copy()
 
     while True:
@@ -534,9 +604,23 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board):
         for k in range(K):
             tgt[k] = Y[best, k]
         if have_prev:
-            tot_delta += td_update(W1, b1, W2, b2, eW1, eb1, eW2, eb2, x_prev, tgt, alpha, lam)
+            if lam == 0.0:
+                tot_delta += td0_update(W1, b1, W2, b2, x_prev, tgt, alpha)
+            else:
+                tot_delta += td_update(W1, b1, W2, b2, eW1, eb1, eW2, eb2, x_prev, tgt, alpha, lam)
             n_upd += 1
+            if mirror:
+                mirror_heads_into(tgt, tgt_m)
+                if lam == 0.0:
+                    td0_update(W1, b1, W2, b2, xm_prev, tgt_m, alpha)
+                else:
+                    td_update(W1, b1, W2, b2, mW1, mb1, mW2, mb2, xm_prev, tgt_m, alpha, lam)
         x_prev[:] = X[best]
+        if mirror:  # the same afterstate with the colours swapped
+            if turn == 0:
+                encode_row(out_opp[best], out_me[best], 0, xm_prev)
+            else:
+                encode_row(out_me[best], out_opp[best], 1, xm_prev)
         have_prev = True
         board[turn, :] = out_me[best]
         board[1 - turn, :] = out_opp[best]

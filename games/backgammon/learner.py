@@ -9,6 +9,10 @@ Defaults: H = 80 hidden units, lambda = 0.7, alpha = 0.1 decaying.
   ``alpha(g) = max(alpha_min, alpha0 * 0.5 ** (g / alpha_halflife))`` with alpha0 = 0.1,
   alpha_halflife = 100_000 games and alpha_min = 0.01; alpha is constant within a game.
 * Exploration: greedy by default (``epsilon = 0``), as TD-Gammon; the dice supply variety.
+* ``mirror``: each update is repeated on the colour-swapped afterstate and target (the net's
+  player-0 view makes the two colours separate inputs; the mirror teaches it they are the same game).
+* ``start_from``: a model file whose weights the run starts from (e.g. the shipped net), so a new
+  schedule can continue an old run; the run's game counter (and so the alpha schedule) starts at 0.
 
 Determinism: ``play_episodes(n, seed)`` plays game i with numba's RNG seeded by
 ``(seed * 1_000_003 + i) mod 2**32``; it depends only on the weights, the game counter and the seed.
@@ -25,7 +29,7 @@ from training.learner import EpisodeStats
 
 from . import kernels as K
 from .encoding import HEADS, Tesauro198
-from .model import save_model
+from .model import load_model, save_model
 from .rules import INITIAL_BOARD, Backgammon
 
 
@@ -35,7 +39,8 @@ class BackgammonTDLearner:
 
     def __init__(self, hidden: int = 80, alpha: float = 0.1, lam: float = 0.7,
                  alpha_halflife: float = 100_000, alpha_min: float = 0.01, epsilon: float = 0.0,
-                 init_seed: int = 0, init_scale: float = 0.1):
+                 init_seed: int = 0, init_scale: float = 0.1, mirror: bool = False,
+                 start_from: str = ""):
         if hidden < 1 or not 0 <= lam <= 1 or alpha <= 0 or not 0 <= epsilon <= 1:
             raise TdplayError("bad learner parameters (need hidden >= 1, alpha > 0, 0 <= lam, epsilon <= 1)")
         self.hidden, self.alpha0, self.lam = int(hidden), float(alpha), float(lam)
@@ -47,6 +52,13 @@ class BackgammonTDLearner:
         self.b1 = np.zeros(H, np.float32)
         self.W2 = (rng.uniform(-1, 1, (len(HEADS), H)) * init_scale).astype(np.float32)
         self.b2 = np.zeros(len(HEADS), np.float32)
+        self.mirror, self.start_from = bool(mirror), str(start_from)
+        if self.start_from:
+            W1, b1, W2, b2, _ = load_model(self.start_from)
+            if W1.shape != self.W1.shape or W2.shape != self.W2.shape:
+                raise TdplayError(f"{self.start_from}: net {W1.shape[1]}-{W1.shape[0]}-{W2.shape[0]} does not match "
+                                  f"this learner's {D}-{H}-{len(HEADS)} (set hidden=)")
+            self.W1, self.b1, self.W2, self.b2 = (np.ascontiguousarray(a, np.float32) for a in (W1, b1, W2, b2))
         self.games = 0
         self._start = np.frombuffer(INITIAL_BOARD, np.int8).reshape(2, 25).copy()
 
@@ -58,7 +70,8 @@ class BackgammonTDLearner:
         return {"game": self.game_name, "encoder": self.encoder_name, "hidden": self.hidden,
                 "heads": list(HEADS), "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
                 "alpha_min": self.alpha_min, "lambda": self.lam, "epsilon": self.epsilon,
-                "init_seed": self.init_seed, "init_scale": self.init_scale}
+                "init_seed": self.init_seed, "init_scale": self.init_scale, "mirror": self.mirror,
+                "start_from": self.start_from}
 
     def play_episodes(self, n: int, seed: int) -> EpisodeStats:
         returns = np.zeros(n, np.float64)
@@ -67,7 +80,7 @@ class BackgammonTDLearner:
         for i in range(n):
             s = (int(seed) * 1_000_003 + i) % (2 ** 32)
             pts, ln, d, u = K.selfplay_td_game(self.W1, self.b1, self.W2, self.b2, self.alpha(),
-                                               self.lam, self.epsilon, s, self._start)
+                                               self.lam, self.epsilon, s, self._start, self.mirror)
             returns[i], lengths[i] = pts, ln
             tot += d
             upd += u
