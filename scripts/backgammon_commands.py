@@ -163,14 +163,16 @@ def cmd_bench(argv: list[str]) -> int:
             K.encode_batch(boards, turns, enc)
         dt = time.perf_counter() - t
         print(f"encode tesauro198  {len(states) * reps * 10 / dt / 1e6:.2f} M rows/s")
-        L = BackgammonTDLearner(hidden=args.hidden)
-        L.play_episodes(1, 0)  # compile / load
         n = 50 if args.quick else 500
-        t = time.perf_counter()
-        st = L.play_episodes(n, 1)
-        dt = time.perf_counter() - t
-        print(f"training TD(lambda=0.7) H={args.hidden}: {n / dt:.0f} games/s "
-              f"({st.lengths.mean():.1f} decisions/game, one core)")
+        for label, kw in (("TD(lambda=0.7)", dict(lam=0.7)), ("TD(0)", dict(lam=0.0)),
+                          ("TD(0) + mirror", dict(lam=0.0, mirror=True))):
+            L = BackgammonTDLearner(hidden=args.hidden, **kw)
+            L.play_episodes(1, 0)  # compile / load
+            t = time.perf_counter()
+            st = L.play_episodes(n, 1)
+            dt = time.perf_counter() - t
+            print(f"training {label} H={args.hidden}: {n / dt:.0f} games/s "
+                  f"({st.lengths.mean():.1f} decisions/game, one core)")
         bench_search(args.model, args.hidden, 10 if args.quick else args.positions, args.quick)
         return 0
     except TdplayError as e:

@@ -311,33 +311,38 @@ def _sigmoid(a):
     return 1.0 / (1.0 + np.exp(-a))
 
 
+@njit(cache=True, inline="always")
+def _forward_row(W1, b1, W2, b2, x, nz, h, y):
+    """Hidden units h (H,) and heads y (K,) of one input row x, touching only its non-zero inputs
+    (about 30 of 198); nz is scratch of length D."""
+    m = 0
+    for i in range(x.shape[0]):
+        if x[i] != 0:
+            nz[m] = i
+            m += 1
+    for j in range(W1.shape[0]):
+        a = b1[j]
+        for q in range(m):
+            i = nz[q]
+            a += W1[j, i] * x[i]
+        h[j] = _sigmoid(a)
+    for k in range(W2.shape[0]):
+        a = b2[k]
+        for j in range(W1.shape[0]):
+            a += W2[k, j] * h[j]
+        y[k] = _sigmoid(a)
+    return m
+
+
 @njit(cache=True, fastmath=True)
 def forward(W1, b1, W2, b2, X):
     """Heads (n, 5) of a batch X (n, 198): sigmoid(W2 @ sigmoid(W1 @ x + b1) + b2). Skips zero inputs."""
     n = X.shape[0]
-    H = W1.shape[0]
-    K = W2.shape[0]
-    D = X.shape[1]
-    out = np.empty((n, K), W1.dtype)
-    h = np.empty(H, W1.dtype)
-    nz = np.empty(D, np.int64)
+    out = np.empty((n, W2.shape[0]), W1.dtype)
+    h = np.empty(W1.shape[0], W1.dtype)
+    nz = np.empty(X.shape[1], np.int64)
     for r in range(n):
-        m = 0
-        for i in range(D):
-            if X[r, i] != 0:
-                nz[m] = i
-                m += 1
-        for j in range(H):
-            a = b1[j]
-            for q in range(m):
-                i = nz[q]
-                a += W1[j, i] * X[r, i]
-            h[j] = _sigmoid(a)
-        for k in range(K):
-            a = b2[k]
-            for j in range(H):
-                a += W2[k, j] * h[j]
-            out[r, k] = _sigmoid(a)
+        _forward_row(W1, b1, W2, b2, X[r], nz, h, out[r])
     return out
 
 
@@ -350,6 +355,17 @@ def equity_row(y):
 # --------------------------------------------------------------------------------------------
 # online TD(lambda)
 # --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _td_errors(y, y_next, delta, g):
+    """delta_k = y_next[k] - y_k and the sigmoid slopes g_k = y_k (1 - y_k); returns sum |delta_k|."""
+    tot = 0.0
+    for k in range(y.shape[0]):
+        delta[k] = y_next[k] - y[k]
+        g[k] = y[k] * (1.0 - y[k])
+        tot += abs(delta[k])
+    return tot
+
+
 @njit(cache=True, fastmath=True)
 def td_update(W1, b1, W2, b2, eW1, eb1, eW2, eb2, x, y_next, alpha, lam):
     """One online TD(lambda) step at input x (Tesauro's rule, one trace per output head k):
@@ -364,23 +380,10 @@ def td_update(W1, b1, W2, b2, eW1, eb1, eW2, eb2, x, y_next, alpha, lam):
     K = W2.shape[0]
     h = np.empty(H, W1.dtype)
     y = np.empty(K, W1.dtype)
-    for j in range(H):
-        a = b1[j]
-        for i in range(D):
-            a += W1[j, i] * x[i]
-        h[j] = _sigmoid(a)
-    for k in range(K):
-        a = b2[k]
-        for j in range(H):
-            a += W2[k, j] * h[j]
-        y[k] = _sigmoid(a)
+    _forward_row(W1, b1, W2, b2, x, np.empty(D, np.int64), h, y)
     delta = np.empty(K, W1.dtype)
     g = np.empty(K, W1.dtype)
-    tot = 0.0
-    for k in range(K):
-        delta[k] = y_next[k] - y[k]
-        g[k] = y[k] * (1.0 - y[k])
-        tot += abs(delta[k])
+    tot = _td_errors(y, y_next, delta, g)
     # c[k, j] = d y_k / d a1_j, using W2 before the update
     c = np.empty((K, H), W1.dtype)
     for k in range(K):
@@ -421,32 +424,14 @@ def td0_update(W1, b1, W2, b2, x, y_next, alpha):
     whose input is non-zero (about 30 of 198 in backgammon), so it costs H * 30 instead of K * H * 198
     multiply-adds. Returns sum_k |delta_k|."""
     H = W1.shape[0]
-    D = W1.shape[1]
     K = W2.shape[0]
-    nz = np.empty(D, np.int64)
-    m = 0
-    for i in range(D):
-        if x[i] != 0:
-            nz[m] = i
-            m += 1
+    nz = np.empty(W1.shape[1], np.int64)
     h = np.empty(H, W1.dtype)
-    for j in range(H):
-        a = b1[j]
-        for q in range(m):
-            i = nz[q]
-            a += W1[j, i] * x[i]
-        h[j] = _sigmoid(a)
+    y = np.empty(K, W1.dtype)
+    m = _forward_row(W1, b1, W2, b2, x, nz, h, y)
     delta = np.empty(K, W1.dtype)
     g = np.empty(K, W1.dtype)
-    tot = 0.0
-    for k in range(K):
-        a = b2[k]
-        for j in range(H):
-            a += W2[k, j] * h[j]
-        y = _sigmoid(a)
-        delta[k] = y_next[k] - y
-        g[k] = y * (1.0 - y)
-        tot += abs(delta[k])
+    tot = _td_errors(y, y_next, delta, g)
     for j in range(H):
         s = 0.0
         for k in range(K):
