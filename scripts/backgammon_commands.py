@@ -164,15 +164,22 @@ def cmd_bench(argv: list[str]) -> int:
         dt = time.perf_counter() - t
         print(f"encode tesauro198  {len(states) * reps * 10 / dt / 1e6:.2f} M rows/s")
         n = 50 if args.quick else 500
+        # every mode starts from the same weights (the shipped net if it fits), so the games are alike
+        start = args.model or (DEFAULT_MODEL if os.path.isfile(DEFAULT_MODEL) else "")
+        try:
+            BackgammonTDLearner(hidden=args.hidden, start_from=start)
+        except TdplayError:   # another hidden size: start from random weights instead
+            start = ""
+        print(f"training from {start or 'random weights'}:")
         for label, kw in (("TD(lambda=0.7)", dict(lam=0.7)), ("TD(0)", dict(lam=0.0)),
                           ("TD(0) + mirror", dict(lam=0.0, mirror=True))):
-            L = BackgammonTDLearner(hidden=args.hidden, **kw)
+            L = BackgammonTDLearner(hidden=args.hidden, start_from=start, **kw)
             L.play_episodes(1, 0)  # compile / load
             t = time.perf_counter()
             st = L.play_episodes(n, 1)
             dt = time.perf_counter() - t
-            print(f"training {label} H={args.hidden}: {n / dt:.0f} games/s "
-                  f"({st.lengths.mean():.1f} decisions/game, one core)")
+            print(f"training {label} H={args.hidden}: {n / dt:.0f} games/s, "
+                  f"{st.lengths.sum() / dt / 1e3:.1f} k decisions/s ({st.lengths.mean():.1f} decisions/game, one core)")
         bench_search(args.model, args.hidden, 10 if args.quick else args.positions, args.quick)
         return 0
     except TdplayError as e:
