@@ -158,6 +158,45 @@ class MatchResult:
         return text
 
 
+def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
+               in_order: Callable[[dict[str, Any], int], bool]) -> list[dict[str, Any]]:
+    """The rows already in the resumable JSONL log ``out`` (a header line, then one row per finished
+    unit), or a new log holding just ``header``. Refuses a file whose header differs (``what`` names
+    the file, ``kind`` the run, in the errors); stops at a torn last line (a killed write) or at the
+    first row for which ``in_order(row, i)`` is false, and rewrites the file without that tail, so
+    that appends continue a valid log. Used by ``Arena.match`` and ``tdplay bench 2048 --scores``."""
+    if not out:
+        return []
+    if not os.path.exists(out) or os.path.getsize(out) == 0:
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        with open(out, "w") as f:
+            f.write(json.dumps(header) + "\n")
+        return []
+    with open(out) as f:
+        lines = f.read().splitlines()
+    try:
+        first = json.loads(lines[0])
+    except (json.JSONDecodeError, IndexError):
+        raise TdplayError(f"{out}: not a {what}") from None
+    differ = [k for k in header if first.get(k) != header[k]]
+    if differ:
+        raise TdplayError(f"{out}: holds a different {kind} ({', '.join(f'{k}={first.get(k)!r}' for k in differ)}); "
+                          "use another --out")
+    rows: list[dict[str, Any]] = []
+    for line in lines[1:]:
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            break  # a torn last line from a killed run: drop it and redo that unit
+        if not in_order(row, len(rows)):
+            break
+        rows.append(row)
+    if 1 + len(rows) < len(lines):
+        with open(out, "w") as f:
+            f.write("\n".join(lines[:1 + len(rows)]) + "\n")
+    return rows
+
+
 class Arena:
     """Runs matches between agents on one game, all seeded from one ``SeedSequence``."""
 
@@ -221,38 +260,8 @@ class Arena:
         return self.summarise(records[:n_games], [spec_a, spec_b])
 
     def _resume(self, out: str | None, header: dict[str, Any]) -> list[GameRecord]:
-        if not out:
-            return []
-        if not os.path.exists(out) or os.path.getsize(out) == 0:
-            os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-            with open(out, "w") as f:
-                f.write(json.dumps(header) + "\n")
-            return []
-        records: list[GameRecord] = []
-        with open(out) as f:
-            lines = f.read().splitlines()
-        try:
-            first = json.loads(lines[0])
-        except (json.JSONDecodeError, IndexError):
-            raise TdplayError(f"{out}: not an arena results file") from None
-        if {k: first.get(k) for k in header} != header:
-            raise TdplayError(f"{out}: holds a different match ({first.get('agents')}, seed {first.get('seed')}); "
-                              "use another --out")
-        good = 1
-        for line in lines[1:]:
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                break  # a torn last line from a killed run: drop it and replay that game
-            row.pop("type", None)
-            if row.get("index") != len(records):
-                break
-            records.append(GameRecord(**row))
-            good += 1
-        if good < len(lines):  # rewrite without the torn tail so the file stays valid JSONL
-            with open(out, "w") as f:
-                f.write("\n".join(lines[:good]) + "\n")
-        return records
+        rows = resume_log(out, header, "arena results file", "match", lambda row, i: row.get("index") == i)
+        return [GameRecord(**{k: v for k, v in row.items() if k != "type"}) for row in rows]
 
     def summarise(self, records: Sequence[GameRecord], specs: list[str]) -> MatchResult:
         r = MatchResult(self.game.name, specs, len(records))

@@ -190,6 +190,7 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     """``tdplay bench 2048 --scores MODEL --games N --ply P``: N games inside numba, in chunks of ``chunk``
     games seeded ``seed * 1_000_003 + chunk number``; with ``out`` each chunk is appended to a JSONL file
     and a rerun continues from it (the same seed, ply and chunk size give the same games)."""
+    from eval.arena import resume_log
     from games.g2048.model import load_model
     from games.g2048.search import Expectimax
 
@@ -201,32 +202,9 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     chunk = chunk or {1: 100, 2: 10, 3: 2}[ply]
     net, meta = load_model(model)
     header = {"type": "header", "model": os.path.abspath(model), "ply": ply, "seed": seed, "chunk": chunk}
-    rows: list[dict[str, Any]] = []
-    if out and os.path.exists(out) and os.path.getsize(out):
-        with open(out) as fh:
-            lines = fh.read().splitlines()
-        try:
-            first = json.loads(lines[0])
-        except (json.JSONDecodeError, IndexError):
-            raise TdplayError(f"{out}: not a scores file") from None
-        if {k: first.get(k) for k in header} != header:
-            raise TdplayError(f"{out}: holds another run ({first}); use another --out")
-        for line in lines[1:]:
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                break
-            if row.get("chunk") != len(rows):
-                break
-            rows.append(row)
-        with open(out, "w") as fh:  # drop a torn tail
-            fh.write("\n".join(lines[:1 + len(rows)]) + "\n")
-        if rows:
-            print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
-    elif out:
-        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-        with open(out, "w") as fh:
-            fh.write(json.dumps(header) + "\n")
+    rows = resume_log(out, header, "scores file", "run", lambda row, i: row.get("chunk") == i)
+    if rows:
+        print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
     ex = Expectimax(net, ply=ply, cache_bits=cache_bits)
     ex.play(1, 12345)  # compile outside the timing
     ex.reset()
