@@ -30,6 +30,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from engine.game import Game, TdplayError
+from eval.arena import mean_ci
 
 RESULTS = "results.jsonl"
 FORMAT_VERSION = 1
@@ -162,14 +163,16 @@ def _remember_legal_moves(game: Game) -> Game:
 
 
 class _Player:
-    """Builds the game and the agents once per process, then plays jobs."""
+    """Builds the game and the agents once per process, then plays jobs. ``ready`` holds agent
+    objects for some specs (in-process runs only): an agent under training has no spec to load."""
 
-    def __init__(self, ctx: Context):
+    def __init__(self, ctx: Context, ready: dict[str, Any] | None = None):
         from engine.registry import load_agent, load_game
         self.ctx = ctx
         game = load_game(ctx.game, **ctx.game_params) if isinstance(ctx.game, str) else ctx.game
         self.game = _remember_legal_moves(game)
-        self.agents = [load_agent(self.game, spec) for spec in ctx.specs]
+        ready = ready or {}
+        self.agents = [ready[spec] if spec in ready else load_agent(self.game, spec) for spec in ctx.specs]
 
     def play(self, job: Job) -> dict[str, Any]:
         return play_job(self.game, self.agents, self.ctx.specs, self.ctx.seed, job, self.ctx.record_moves)
@@ -355,15 +358,6 @@ def _openings_digest(openings: Sequence[str] | None) -> str | None:
 
 # --- summaries ------------------------------------------------------------------------------------------
 
-def _z_ci(units: Sequence[float], z: float = 1.96) -> tuple[float, float]:
-    a = np.asarray(units, dtype=np.float64)
-    if a.size == 0:
-        return math.nan, math.nan
-    if a.size == 1:
-        return float(a[0]), math.inf
-    return float(a.mean()), float(z * a.std(ddof=1) / math.sqrt(a.size))
-
-
 @dataclass
 class PairStats:
     a: str
@@ -438,7 +432,7 @@ def summarise(header: dict[str, Any], records: Sequence[dict[str, Any]], bootstr
             rows = [by_agent[i][j] for j in sorted(by_agent[i])]
             st.games = len(rows)
             st.scores = [r["returns"][0] for r in rows]
-            st.mean, st.ci = _z_ci(st.scores)
+            st.mean, st.ci = mean_ci(st.scores)
             tiles = [r["summary"].get("max_tile") for r in rows if "max_tile" in r.get("summary", {})]
             if tiles:
                 for t in sorted(set(tiles)):
@@ -451,7 +445,7 @@ def summarise(header: dict[str, Any], records: Sequence[dict[str, Any]], bootstr
             common = sorted(set(by_agent[i]) & set(by_agent[j]))
             ps = PairStats(specs[i], specs[j], games=len(common))
             d = [by_agent[i][s]["returns"][0] - by_agent[j][s]["returns"][0] for s in common]
-            ps.diff, ps.diff_ci = _z_ci(d)
+            ps.diff, ps.diff_ci = mean_ci(d)
             u = [(1.0 if x > 0 else 0.5 if x == 0 else 0.0, 1) for x in d]
             ps.better = float(np.mean([x[0] for x in u])) if u else math.nan
             ps.wins = sum(x > 0 for x in d)
@@ -491,8 +485,8 @@ def summarise(header: dict[str, Any], records: Sequence[dict[str, Any]], bootstr
                 u_s.append(np.mean([scores[g] for g in gs]))
                 u_p.append(np.mean([pts[g] for g in gs]))
                 u.append((sum(scores[g] for g in gs), len(gs)))
-            _, ps.score_ci = _z_ci(u_s)
-            _, ps.points_ci = _z_ci(u_p)
+            _, ps.score_ci = mean_ci(u_s)
+            _, ps.points_ci = mean_ci(u_p)
             units[(i, j)] = u
             pairs_out.append(ps)
     from eval.stats import bootstrap_ratings
@@ -526,12 +520,22 @@ class TournamentConfig:
 
 
 class Tournament:
-    """``Tournament(game, config).run()`` plays what is missing from ``out`` and returns the Summary."""
+    """``Tournament(game, config).run()`` plays what is missing from ``out`` and returns the Summary.
+
+    Every match of the project runs here: ``tdplay arena``, the trainer's periodic evaluation and the
+    strength benches. ``players`` maps some of ``config.agents`` to ready agent objects (the agent
+    under training, a test double); those are played in this process, so they need ``workers=1``."""
 
     def __init__(self, game: Game | str, config: TournamentConfig, game_params: dict[str, Any] | None = None,
-                 progress: Callable[[str], None] | None = None):
+                 progress: Callable[[str], None] | None = None, players: dict[str, Any] | None = None):
         from engine.registry import load_game
         self.cfg = config
+        self.players = dict(players or {})
+        if self.players and (config.workers > 1 or config.backend != "local"):
+            raise TdplayError("agents given as objects play in this process: use workers=1 and the local backend")
+        unknown = [k for k in self.players if k not in config.agents and k != config.vs]
+        if unknown:
+            raise TdplayError(f"players {unknown} are not among the agents {config.agents}")
         self.game_params = dict(game_params or {})
         self.game = load_game(game, **self.game_params) if isinstance(game, str) else game
         self.game_ref = game if isinstance(game, str) else self.game
@@ -660,7 +664,7 @@ class Tournament:
                     _run_ray(self.context(), jobs, on_result, cfg.workers, cfg.ray_address)
                 elif cfg.backend == "local":
                     if cfg.workers <= 1:
-                        _run_serial(self.context(), jobs, on_result)
+                        _run_serial(self.context(), jobs, on_result, _Player(self.context(), self.players))
                     else:
                         _run_local(self.context(), jobs, on_result, cfg.workers, cfg.mp_context)
                 else:
@@ -676,6 +680,7 @@ class Tournament:
         else:
             wanted = set(self._ids(cfg.games))
             recs = [r for r in recs if r["id"] in wanted]
+        self.records = sorted(recs, key=lambda r: r["id"])   # the game records the summary counts
         summary = summarise(header, recs, bootstrap=cfg.bootstrap)
         summary.sprt = sprt
         return summary

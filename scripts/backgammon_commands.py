@@ -108,12 +108,13 @@ def cmd_bench(argv: list[str]) -> int:
     sg.add_argument("--games", type=int, default=1000, help="arena games (even: paired dice, seats swapped)")
     sg.add_argument("--ply", type=int, default=1, choices=(1, 2, 3), help="search depth of MODEL")
     sg.add_argument("--vs", default="pubeval", help="opponent spec: pubeval, gnubg:ply=0, td:model=...")
-    sg.add_argument("--out", help="results JSONL (rerun to resume)")
+    sg.add_argument("--out", help="results folder (its results.jsonl; rerun to resume)")
     sg.add_argument("--seed", type=int, default=0)
+    sg.add_argument("--workers", type=int, default=1, help="arena processes")
     try:
         args = ap.parse_args(_strip(argv))
         if args.strength:
-            return run_strength(args.strength, args.games, args.ply, args.vs, args.seed, args.out)
+            return run_strength(args.strength, args.games, args.ply, args.vs, args.seed, args.out, workers=args.workers)
         if args.search_only:
             bench_search(args.model, args.hidden, args.positions, args.quick)
             return 0
@@ -286,61 +287,49 @@ def bench_search(model: str | None, hidden: int, positions: int, quick: bool) ->
 # --------------------------------------------------------------------------------------------
 # strength
 # --------------------------------------------------------------------------------------------
-def strength_summary(records, label: str, vs: str) -> str:
-    """ppg with 95% CI (pairs of games sharing their dice are the independent units) and
-    win / gammon / backgammon rates from ``label``'s side."""
-    pts = []
-    for r in records:
-        pts.append(float(r.returns[r.index % 2]))
-    pts = np.asarray(pts)
+def strength_summary(pair, records, label: str, vs: str) -> str:
+    """ppg with its 95% CI (the arena's: pairs of games sharing their dice are the independent units)
+    and win / gammon / backgammon rates from ``label``'s side; ``pair`` is the arena's PairStats of
+    agent 0 (``label``) against agent 1 and ``records`` its game records."""
+    pts = np.asarray([float(r["returns"][r["agents"].index(0)]) for r in records])
     n = len(pts)
-    even = n - n % 2
-    units = pts[:even].reshape(-1, 2).mean(axis=1) if even >= 4 else pts
-    mean = float(pts.mean()) if n else float("nan")
-    ci = float(1.96 * units.std(ddof=1) / np.sqrt(len(units))) if len(units) > 1 else float("inf")
     win = float(np.mean(pts > 0)) if n else 0.0
     rate = lambda cond: 100.0 * float(np.mean(cond)) if n else 0.0  # noqa: E731
-    forfeits = sum(1 for r in records if r.forfeit is not None)
     text = (f"{label} vs {vs}: {n} games (paired dice, seats swapped)\n"
-            f"  points per game {mean:+.3f} ± {ci:.3f} (95% CI)\n"
+            f"  points per game {pair.points:+.3f} ± {pair.points_ci:.3f} (95% CI)\n"
             f"  wins {100 * win:.1f}%: single {rate(pts == 1):.1f}%, gammon {rate(pts == 2):.1f}%, "
             f"backgammon {rate(pts == 3):.1f}%\n"
             f"  losses {100 * (1 - win):.1f}%: single {rate(pts == -1):.1f}%, gammon {rate(pts == -2):.1f}%, "
             f"backgammon {rate(pts == -3):.1f}%")
-    if forfeits:
-        text += f"\n  forfeits: {forfeits}"
+    if pair.forfeits:
+        text += f"\n  forfeits: {pair.forfeits}"
     return text
 
 
-def run_strength(model: str, games: int, ply: int, vs: str, seed: int = 0, out: str | None = None,
-                 stdout=None) -> int:
-    """``tdplay bench backgammon --strength MODEL --games N --ply P --vs SPEC``."""
-    from eval.arena import Arena
-    from games.backgammon import Backgammon
+def strength_match(spec: str, vs: str, games: int, seed: int, out: str | None = None, workers: int = 1,
+                   progress=None) -> str:
+    """Play (or resume from the folder ``out``) ``games`` backgammon games of ``spec`` against ``vs``
+    in the arena; returns the strength summary."""
+    from eval.tournament import Tournament, TournamentConfig
 
+    cfg = TournamentConfig([spec], games=games, vs=vs, seed=seed, workers=workers, out=out,
+                           record_moves=False, bootstrap=0)
+    t = Tournament("backgammon", cfg, progress=progress)
+    pair = t.run().pairs[0]
+    return strength_summary(pair, t.records, spec, vs)
+
+
+def run_strength(model: str, games: int, ply: int, vs: str, seed: int = 0, out: str | None = None,
+                 stdout=None, workers: int = 1) -> int:
+    """``tdplay bench backgammon --strength MODEL --games N --ply P --vs SPEC``."""
     out_f = stdout or sys.stdout
     if games < 2:
         raise TdplayError("--games must be at least 2 (pairs of games share their dice)")
-    g = Backgammon()
-    spec = f"td:model={model},ply={ply}"
-    agent = load_agent(g, spec)
-    opp = load_agent(g, vs)
-    opp.spec = vs
-    records = []
     t0 = time.perf_counter()
-    step = max(1, games // 10)
-
-    def progress(rec):
-        records.append(rec)
-        if len(records) % step == 0 and len(records) < games:
-            print(f"  {len(records)}/{games} games, {time.perf_counter() - t0:.0f} s", file=out_f, flush=True)
-
-    arena = Arena(g, seed=seed)
-    arena.match(agent, opp, games, out=out, progress=progress, record_moves=False)
+    text = strength_match(f"td:model={model},ply={ply}", vs, games, seed, out, workers,
+                          progress=lambda line: print(f"  {line}", file=out_f, flush=True))
     dt = time.perf_counter() - t0
-    if out:  # resumed games are not passed to progress: read them back
-        records = arena._resume(out, {"type": "header", "game": g.name, "agents": [spec, vs], "seed": seed})[:games]
-    print(strength_summary(records, spec, vs), file=out_f)
+    print(text, file=out_f)
     print(f"  {dt:.0f} s ({dt / max(1, games):.2f} s/game), seed {seed}", file=out_f)
     return 0
 
@@ -350,10 +339,6 @@ def run_strength(model: str, games: int, ply: int, vs: str, seed: int = 0, out: 
 # --------------------------------------------------------------------------------------------
 def demo(games: int | None = None, seed: int = 0) -> None:
     """The shipped net at 1-ply vs pubeval (200 games by default), then a few games at 2-ply."""
-    from eval.arena import Arena
-    from games.backgammon import Backgammon
-
-    g = Backgammon()
     n = games or 200
     if not os.path.isfile(DEFAULT_MODEL):
         print(f"backgammon: {DEFAULT_MODEL} is missing; train one with "
@@ -362,10 +347,8 @@ def demo(games: int | None = None, seed: int = 0) -> None:
     try:
         for ply, k in ((1, n), (2, max(2, min(20, n // 10)))):
             t = time.perf_counter()
-            arena = Arena(g, seed=seed)
-            spec = f"td:model={DEFAULT_MODEL},ply={ply}"
-            res = arena.match(spec, "pubeval", k - k % 2, record_moves=False)
-            print(f"{res.summary()}  [{time.perf_counter() - t:.0f} s]", flush=True)
+            text = strength_match(f"td:model={DEFAULT_MODEL},ply={ply}", "pubeval", k - k % 2, seed)
+            print(f"{text}\n  [{time.perf_counter() - t:.0f} s]", flush=True)
     except TdplayError as e:
         print(f"backgammon demo: {e}")
 

@@ -161,11 +161,11 @@ def test_openspiel_checkers_params_and_state_at():
 
 
 def test_openspiel_agents_play_our_games():
-    from eval.arena import Arena
-    r = Arena(load_game("checkers"), seed=2).match("openspiel:bot=mcts,sims=10", "random", 2, record_moves=False)
-    assert r.games == 2 and not r.forfeits
-    r = Arena(load_game("backgammon"), seed=2).match("openspiel:bot=random", "random", 2, record_moves=False)
-    assert r.games == 2 and not r.forfeits
+    from eval.tournament import Tournament, TournamentConfig
+    for name, bot in (("checkers", "openspiel:bot=mcts,sims=10"), ("backgammon", "openspiel:bot=random")):
+        cfg = TournamentConfig([bot, "random"], games=2, seed=2, openings=[], record_moves=False, bootstrap=0)
+        r = Tournament(name, cfg).run().pairs[0]
+        assert r.games == 2 and not r.forfeits
     for name, sims in (("backgammon", 2), ("2048", 3)):
         g = load_game(name)
         agent = make_openspiel_agent(g, bot="mcts", sims=str(sims))

@@ -1,12 +1,12 @@
-"""Arena: seats, paired chance, forfeits, confidence intervals, persistence and resume."""
-import json
-
+"""The arena's game loop and in-process matches: seats, forfeits, crashes, decision limits,
+confidence intervals, and agents given as objects to the Tournament."""
 import numpy as np
 import pytest
 
 from engine.agents import RandomAgent
 from engine.game import TdplayError
-from eval.arena import Arena, mean_ci, wilson_interval
+from eval.arena import mean_ci, play_game, wilson_interval
+from eval.tournament import Tournament, TournamentConfig
 from toygames import ChanceNim, TicTacToe
 
 
@@ -27,55 +27,60 @@ class Cheater(FirstMove):
         return 99  # never a legal square
 
 
+class Crasher(FirstMove):
+    name = "crasher"
+
+    def act(self, s):
+        raise RuntimeError("out of memory in my evaluator")
+
+
+def match(game, a, b, games, seed=0, **kw):
+    """a against b with both given as objects; returns (pair stats, records)."""
+    t = Tournament(game, TournamentConfig(["a", "b"], games=games, seed=seed, bootstrap=0, **kw),
+                   players={"a": a, "b": b})
+    return t.run().pairs[0], t.records
+
+
 def test_seats_alternate_and_results_are_counted_from_a():
-    arena = Arena(TicTacToe(), seed=1)
-    r = arena.match(FirstMove(), FirstMove(), 4)
+    p, recs = match(TicTacToe(), FirstMove(), FirstMove(), 4, seed=1)
     # first-move vs first-move is deterministic: X always wins (squares 1,2,3 vs 4,5)
-    assert (r.wins, r.losses, r.draws) == (2, 2, 0)
-    assert r.by_seat == {"seat0": [2, 0, 0], "seat1": [0, 0, 2]}
-    assert r.points == pytest.approx(0.0)
+    assert (p.wins, p.losses, p.draws) == (2, 2, 0)
+    assert [r["seats"] for r in sorted(recs, key=lambda r: r["index"])] == [["a", "b"], ["b", "a"]] * 2
+    assert all(r["winner"] == 0 for r in recs)
+    assert p.points == pytest.approx(0.0)
 
 
 def test_illegal_move_forfeits_and_is_reported():
-    r = Arena(TicTacToe(), seed=0).match(Cheater(), RandomAgent(), 4)
-    assert r.losses == 4 and len(r.forfeits) == 4
-    assert "illegal move" in r.forfeits[0]
+    p, recs = match(TicTacToe(), Cheater(), RandomAgent(), 4)
+    assert p.losses == 4 and p.forfeits == 4
+    assert all("illegal move" in r["error"] and r["reason"] == "forfeit" for r in recs)
+    assert all(r["returns"][r["forfeit"]] == -1.0 for r in recs)
 
 
-def test_chance_stream_is_paired_across_the_swapped_seats():
-    game = ChanceNim(start=15)
-    arena = Arena(game, seed=7)
-    from eval.arena import _rng
-    a = _rng(arena.root, 0, 0).random(5)
-    b = _rng(arena.root, 0, 0).random(5)
-    c = _rng(arena.root, 1, 0).random(5)
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)
-    r1 = arena.match(FirstMove(), FirstMove(), 6)
-    r2 = Arena(game, seed=7).match(FirstMove(), FirstMove(), 6)
-    assert (r1.wins, r1.losses) == (r2.wins, r2.losses)  # same seed, same games
-    # identical deterministic agents on a paired chance stream: each pair splits 1-1
-    assert r1.wins == r1.losses == 3
+def test_a_crashing_agent_forfeits_and_the_match_goes_on():
+    p, recs = match(TicTacToe(), RandomAgent(), Crasher(), 4)
+    assert p.wins == 4 and p.forfeits == 4
+    assert "agent error: RuntimeError: out of memory" in recs[0]["error"]
 
 
-def test_results_persist_and_a_rerun_continues(tmp_path):
-    out = tmp_path / "m.jsonl"
-    arena = Arena(TicTacToe(), seed=2)
-    r6 = arena.match("random", "random", 6, out=str(out))
-    lines = out.read_text().splitlines()
-    assert len(lines) == 7 and json.loads(lines[0])["type"] == "header"
-    # simulate a kill in the middle of writing the 7th game
-    with open(out, "a") as f:
-        f.write('{"type": "game", "index": 6, "sea')
-    r10 = Arena(TicTacToe(), seed=2).match("random", "random", 10, out=str(out))
-    rows = [json.loads(x) for x in out.read_text().splitlines()[1:]]
-    assert [x["index"] for x in rows] == list(range(10))
-    # the continued match equals one played straight through
-    straight = Arena(TicTacToe(), seed=2).match("random", "random", 10)
-    assert (r10.wins, r10.draws, r10.losses) == (straight.wins, straight.draws, straight.losses)
-    assert r6.games == 6 and r10.games == 10
-    with pytest.raises(TdplayError, match="different match"):
-        Arena(TicTacToe(), seed=3).match("random", "random", 10, out=str(out))
+def test_identical_agents_on_paired_chance_split_every_pair():
+    p, _ = match(ChanceNim(start=15), FirstMove(), FirstMove(), 6, seed=7)
+    q, _ = match(ChanceNim(start=15), FirstMove(), FirstMove(), 6, seed=7)
+    assert (p.wins, p.losses) == (q.wins, q.losses)  # same seed, same games
+    # deterministic identical agents on the same chance stream with seats swapped: each pair 1-1
+    assert p.wins == p.losses == 3
+
+
+def test_objects_play_in_process_only_and_must_be_named_agents():
+    with pytest.raises(TdplayError, match="workers=1"):
+        Tournament(TicTacToe(), TournamentConfig(["a", "random"], games=2, workers=2), players={"a": FirstMove()})
+    with pytest.raises(TdplayError, match="not among the agents"):
+        Tournament(TicTacToe(), TournamentConfig(["a", "random"], games=2), players={"c": FirstMove()})
+    # an object next to a spec the arena loads itself
+    t = Tournament(TicTacToe(), TournamentConfig(["first", "random"], games=4, bootstrap=0),
+                   players={"first": FirstMove()})
+    s = t.run()
+    assert s.pairs[0].games == 4 and {r["seats"][0] for r in t.records} == {"first", "random"}
 
 
 def test_confidence_intervals():
@@ -85,21 +90,7 @@ def test_confidence_intervals():
     assert m == 0 and h == pytest.approx(1.96 * np.std([1, -1] * 50, ddof=1) / 10)
 
 
-class Crasher(FirstMove):
-    name = "crasher"
-
-    def act(self, s):
-        raise RuntimeError("out of memory in my evaluator")
-
-
-def test_a_crashing_agent_forfeits_and_the_match_goes_on():
-    r = Arena(TicTacToe(), seed=0).match(RandomAgent(), Crasher(), 4)
-    assert r.wins == 4 and len(r.forfeits) == 4
-    assert "agent error: RuntimeError: out of memory" in r.forfeits[0]
-
-
 def test_a_game_over_its_length_bound_is_stopped_not_hung():
-    from eval.arena import play_game
     g = TicTacToe()
     played = play_game(g, [FirstMove(), FirstMove()], np.random.default_rng(0),
                        [np.random.default_rng(1), np.random.default_rng(2)], max_decisions=3)

@@ -115,6 +115,19 @@ def test_strength_tool(model):
         bc.run_strength(model, 1, 1, "random")
 
 
+def test_strength_tool_resumes_from_its_results_folder(model, tmp_path):
+    from eval.tournament import RESULTS, read_results
+    first, again = io.StringIO(), io.StringIO()
+    bc.run_strength(model, 4, 1, "random", seed=3, out=str(tmp_path), stdout=first)
+    bc.run_strength(model, 6, 1, "random", seed=3, out=str(tmp_path), stdout=again)
+    _, recs = read_results(str(tmp_path / RESULTS))
+    assert sorted(r["index"] for r in recs) == list(range(6))     # 4 kept, 2 played
+    assert "2/2 games" in again.getvalue() and "6 games" in again.getvalue()
+    straight = io.StringIO()
+    bc.run_strength(model, 6, 1, "random", seed=3, stdout=straight)
+    assert straight.getvalue().splitlines()[-5:-1] == again.getvalue().splitlines()[-5:-1]
+
+
 def test_demo_without_model(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     bc.demo(4, 0)

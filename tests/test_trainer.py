@@ -89,14 +89,12 @@ def test_kill_minus_nine_loses_at_most_the_games_since_the_checkpoint(tmp_path):
 
 
 def test_learning_beats_random_at_tictactoe(tmp_path):
-    from eval.arena import Arena
-    from engine.agents import RandomAgent
+    from eval.tournament import Tournament, TournamentConfig
     t = make(tmp_path, 600)
     t.learner.epsilon = 0.2
     t.run()
-    agent = t.learner.make_agent()
-    agent.spec = "learned"
-    r = Arena(TicTacToe(), seed=3).match(agent, RandomAgent(), 200, record_moves=False)
+    cfg = TournamentConfig(["learned", "random"], games=200, seed=3, record_moves=False, bootstrap=0)
+    r = Tournament(TicTacToe(), cfg, players={"learned": t.learner.make_agent()}).run().pairs[0]
     assert r.losses < r.wins  # greedy 1-ply after 600 self-play games: clearly better than random
     assert r.score > 0.65
 
@@ -134,3 +132,17 @@ def test_checkpoint_never_unpickles_arbitrary_objects(tmp_path):
     torch.save({"format": "tdplay-checkpoint", "x": Evil()}, tmp_path / "evil.pt")
     with pytest.raises(ModelFileError, match="corrupt"):
         load_checkpoint(str(tmp_path / "evil.pt"))
+
+
+def test_periodic_evaluation_plays_the_learner_against_the_opponent(tmp_path):
+    import csv
+    t = make(tmp_path, 600, eval_every=300, eval_games=100, eval_opponent="random")
+    t.learner.epsilon = 0.2
+    t.run()
+    with open(tmp_path / "eval.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["games"]) for r in rows] == [300, 600] and {r["opponent"] for r in rows} == {"random"}
+    last = rows[-1]
+    # TicTacToe returns ±1 / 0, so points = 2 * score - 1; the trained agent beats random
+    assert float(last["points"]) == pytest.approx(2 * float(last["score"]) - 1, abs=1e-3)
+    assert float(last["score"]) > 0.6 and 0 < float(last["ci"]) < 0.3

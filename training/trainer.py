@@ -122,13 +122,8 @@ class SelfPlayTrainer:
                     tb.add_scalar(f"{prefix}/{k}", v, row["games"])
 
     def evaluate(self) -> dict[str, Any]:
-        from eval.arena import Arena
         cfg = self.cfg
-        # a learner may evaluate on a variant of its game (checkers: random ACF ballots, since two
-        # deterministic agents from the start position would replay the same two games)
-        arena = Arena(getattr(self.learner, "eval_game", self.game), seed=chunk_seed(cfg.seed + 1, self.chunks_done))
         agent = self.learner.make_agent()
-        agent.spec = "learner"
         if self.game.num_players == 1 or cfg.eval_opponent is None:
             from eval.arena import mean_ci, play_game
             scores = []
@@ -138,7 +133,14 @@ class SelfPlayTrainer:
                 scores.append(played.score)
             m, ci = mean_ci(scores)
             return {"games": self.games_played, "opponent": "none", "points": round(m, 4), "ci": round(ci, 4)}
-        r = arena.match(agent, cfg.eval_opponent, cfg.eval_games, record_moves=False)
+        from eval.tournament import Tournament, TournamentConfig
+        # a learner may evaluate on a variant of its game (checkers: random ACF ballots drawn from the
+        # pair's chance stream, since two deterministic agents from one start would replay two games);
+        # openings=[] keeps that start instead of a fixed opening list
+        match = TournamentConfig(["learner", cfg.eval_opponent], games=cfg.eval_games,
+                                 seed=chunk_seed(cfg.seed + 1, self.chunks_done), openings=[],
+                                 record_moves=False, bootstrap=0)
+        r = Tournament(getattr(self.learner, "eval_game", self.game), match, players={"learner": agent}).run().pairs[0]
         return {"games": self.games_played, "opponent": cfg.eval_opponent, "points": round(r.points, 4),
                 "ci": round(r.points_ci, 4), "score": round(r.score, 4)}
 
