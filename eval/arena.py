@@ -1,6 +1,7 @@
 """The arena's game loop and its statistics: ``play_game`` plays one game between ready agents (every
 match, tournament, evaluation and terminal session goes through it), ``mean_ci`` and
-``wilson_interval`` give the confidence intervals, and ``resume_log`` reads a resumable JSONL log.
+``wilson_interval`` give the confidence intervals, and ``read_log`` / ``resume_log`` read the resumable
+JSONL logs.
 Matches themselves (seats, paired chance, openings, records, resume, workers) are scheduled by
 ``eval.tournament.Tournament``.
 
@@ -105,13 +106,57 @@ def mean_ci(x: Sequence[float], z: float = 1.96) -> tuple[float, float]:
     return (float(a.mean()), float(z * a.std(ddof=1) / math.sqrt(a.size)))
 
 
+def read_log(path: str, what: str, repair: bool = False) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    """(header, rows) of a JSONL log: a ``{"type": "header", ...}`` line, then one JSON object per
+    finished unit, each line written whole. A torn last line (a killed write) is skipped, and with
+    ``repair`` cut off the file so that appends start on a clean line; anything else that is not JSON,
+    or a file without a header line, is refused as not being a ``what``. The one reader of the
+    project's resumable logs (arena results, 2048 score runs)."""
+    if not os.path.exists(path):
+        raise TdplayError(f"no such {what}: {path}")
+    with open(path, "rb") as f:
+        data = f.read()
+    if not data.strip():
+        return None, []
+    lines = data.split(b"\n")
+    good_end = 0
+    header, rows = None, []
+    pos = 0
+    for n, raw in enumerate(lines):
+        end = pos + len(raw) + 1
+        last = n == len(lines) - 1
+        if raw.strip():
+            try:
+                row = json.loads(raw)
+                if last:  # a line without its newline was not finished (or was torn)
+                    raise ValueError
+                if not isinstance(row, dict):
+                    raise ValueError
+            except ValueError:
+                if last or all(not x.strip() for x in lines[n + 1:]):
+                    break
+                raise TdplayError(f"{path}: line {n + 1} is not valid JSON (not a {what}?)") from None
+            if header is None:
+                if row.get("type") != "header":
+                    raise TdplayError(f"{path}: not a {what} (no header line)")
+                header = row
+            else:
+                rows.append(row)
+        good_end = min(end, len(data))
+        pos = end
+    if repair and good_end < len(data):
+        with open(path, "r+b") as f:
+            f.truncate(good_end)
+    return header, rows
+
+
 def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
                in_order: Callable[[dict[str, Any], int], bool]) -> list[dict[str, Any]]:
-    """The rows already in the resumable JSONL log ``out`` (a header line, then one row per finished
-    unit), or a new log holding just ``header``. Refuses a file whose header differs (``what`` names
-    the file, ``kind`` the run, in the errors); stops at a torn last line (a killed write) or at the
-    first row for which ``in_order(row, i)`` is false, and rewrites the file without that tail, so
-    that appends continue a valid log. Used by ``tdplay bench 2048 --scores``."""
+    """The rows already in the resumable JSONL log ``out`` (read by ``read_log``), or a new log
+    holding just ``header``. Refuses a file whose header differs (``what`` names the file, ``kind``
+    the run, in the errors); keeps the rows up to the first for which ``in_order(row, i)`` is false
+    and rewrites the file without the rest, so that appends continue a valid log. Used by
+    ``tdplay bench 2048 --scores``."""
     if not out:
         return []
     if not os.path.exists(out) or os.path.getsize(out) == 0:
@@ -119,26 +164,19 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
         with open(out, "w") as f:
             f.write(json.dumps(header) + "\n")
         return []
-    with open(out) as f:
-        lines = f.read().splitlines()
-    try:
-        first = json.loads(lines[0])
-    except (json.JSONDecodeError, IndexError):
-        raise TdplayError(f"{out}: not a {what}") from None
+    first, rows = read_log(out, what, repair=True)
+    if first is None:  # only blank lines: start the log afresh
+        with open(out, "w") as f:
+            f.write(json.dumps(header) + "\n")
+        return []
     differ = [k for k in header if first.get(k) != header[k]]
     if differ:
         raise TdplayError(f"{out}: holds a different {kind} ({', '.join(f'{k}={first.get(k)!r}' for k in differ)}); "
                           "use another --out")
-    rows: list[dict[str, Any]] = []
-    for line in lines[1:]:
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            break  # a torn last line from a killed run: drop it and redo that unit
-        if not in_order(row, len(rows)):
-            break
-        rows.append(row)
-    if 1 + len(rows) < len(lines):
+    keep = 0
+    while keep < len(rows) and in_order(rows[keep], keep):
+        keep += 1
+    if keep < len(rows):
         with open(out, "w") as f:
-            f.write("\n".join(lines[:1 + len(rows)]) + "\n")
-    return rows
+            f.write("".join(json.dumps(r) + "\n" for r in [first] + rows[:keep]))
+    return rows[:keep]

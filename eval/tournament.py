@@ -310,44 +310,11 @@ def _run_ray(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bool
 # --- the results file ---------------------------------------------------------------------------------
 
 def read_results(path: str, repair: bool = False) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
-    """(header, game records) of a results file. A torn last line (a killed write) is skipped, and
-    with ``repair`` cut off the file so that appends start on a clean line."""
-    if not os.path.exists(path):
-        raise TdplayError(f"no such results file: {path}")
-    with open(path, "rb") as f:
-        data = f.read()
-    if not data.strip():
-        return None, []
-    lines = data.split(b"\n")
-    good_end = 0
-    header, records = None, []
-    pos = 0
-    for n, raw in enumerate(lines):
-        end = pos + len(raw) + 1
-        last = n == len(lines) - 1
-        if raw.strip():
-            try:
-                row = json.loads(raw)
-                if last:  # a line without its newline was not finished (or was torn)
-                    raise ValueError
-            except ValueError:
-                if last or all(not x.strip() for x in lines[n + 1:]):
-                    break
-                raise TdplayError(f"{path}: line {n + 1} is not valid JSON (not an arena results file?)") from None
-            if header is None:
-                if row.get("type") != "header":
-                    raise TdplayError(f"{path}: not an arena results file (no header line)")
-                header = row
-            elif row.get("type") == "game":
-                records.append(row)
-        good_end = min(end, len(data))
-        pos = end
-    if repair and good_end < len(data):
-        with open(path, "r+b") as f:
-            f.truncate(good_end)
-    if header is None and records:
-        raise TdplayError(f"{path}: not an arena results file (no header line)")
-    return header, records
+    """(header, game records) of a results file (``eval.arena.read_log``: a torn last line is skipped,
+    and with ``repair`` cut off so that appends start on a clean line)."""
+    from eval.arena import read_log
+    header, rows = read_log(path, "arena results file", repair)
+    return header, [r for r in rows if r.get("type") == "game"]
 
 
 def _openings_digest(openings: Sequence[str] | None) -> str | None:

@@ -95,3 +95,25 @@ def test_a_game_over_its_length_bound_is_stopped_not_hung():
     played = play_game(g, [FirstMove(), FirstMove()], np.random.default_rng(0),
                        [np.random.default_rng(1), np.random.default_rng(2)], max_decisions=3)
     assert played.decisions == 3 and played.error == "stopped after 3 decisions" and played.forfeit is None
+
+
+def test_resume_log_keeps_finished_rows_and_refuses_foreign_files(tmp_path):
+    from eval.arena import read_log, resume_log
+    log = tmp_path / "run.jsonl"
+    header = {"type": "header", "seed": 1}
+    in_order = lambda row, i: row.get("n") == i  # noqa: E731
+    assert resume_log(str(log), header, "test log", "run", in_order) == []
+    with open(log, "a") as f:
+        f.write('{"n": 0}\n{"n": 1}\n{"n": 5}\n{"n": 3')          # a gap, then a torn write
+    assert resume_log(str(log), header, "test log", "run", in_order) == [{"n": 0}, {"n": 1}]
+    assert read_log(str(log), "test log") == (header, [{"n": 0}, {"n": 1}])   # the file was cut back
+    with pytest.raises(TdplayError, match="different run"):
+        resume_log(str(log), {"type": "header", "seed": 2}, "test log", "run", in_order)
+    log.write_text('{"type": "header", "seed": 1}\nnot json\n{"n": 0}\n')
+    with pytest.raises(TdplayError, match="line 2 is not valid JSON"):
+        resume_log(str(log), header, "test log", "run", in_order)
+    log.write_text('{"n": 0}\n')
+    with pytest.raises(TdplayError, match="not a test log"):
+        read_log(str(log), "test log")
+    with pytest.raises(TdplayError, match="no such test log"):
+        read_log(str(tmp_path / "missing.jsonl"), "test log")
