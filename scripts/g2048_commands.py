@@ -113,10 +113,12 @@ def cmd_bench(argv: list[str]) -> int:
     sg.add_argument("--ply", type=int, default=1)
     sg.add_argument("--out", metavar="FILE", help="append each chunk of games to FILE (JSONL); rerun to resume")
     sg.add_argument("--chunk", type=int, default=0, help="games per kernel call (default 100/10/2 at ply 1/2/3)")
+    sg.add_argument("--workers", type=int, default=1, help="processes playing chunks side by side")
     args = ap.parse_args(argv)
     try:
         if args.scores:
-            return run_scores(args.scores, args.games, args.ply, args.seed, args.out, args.chunk)
+            return run_scores(args.scores, args.games, args.ply, args.seed, args.out, args.chunk,
+                              workers=args.workers)
         from games.g2048 import board as B
         from games.g2048.learner import NTupleLearner
         from games.g2048.search import Expectimax
@@ -185,53 +187,95 @@ def scores_summary(scores, maxexp, label: str) -> str:
             f"   median {np.median(sc):,.0f}\n  reached {rates}")
 
 
-def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,
-               cache_bits: int = 22, stdout=None) -> int:
-    """``tdplay bench 2048 --scores MODEL --games N --ply P``: N games inside numba, in chunks of ``chunk``
-    games seeded ``seed * 1_000_003 + chunk number``; with ``out`` each chunk is appended to a JSONL file
-    and a rerun continues from it (the same seed, ply and chunk size give the same games)."""
-    from eval.arena import resume_log
+_SCORER: dict[str, Any] = {}
+
+
+def _scorer_init(model: str, ply: int, cache_bits: int) -> None:
+    """A scores worker process: load the model once and compile the search outside the timing."""
     from games.g2048.model import load_model
     from games.g2048.search import Expectimax
+    net, _ = load_model(model)
+    ex = Expectimax(net, ply=ply, cache_bits=cache_bits)
+    ex.play(1, 12345)
+    ex.reset()
+    _SCORER["ex"] = ex
+
+
+def _scorer_ready() -> int:
+    time.sleep(0.2)  # long enough that every worker gets one, after its initializer has run
+    return os.getpid()
+
+
+def _score_chunk(k: int, chunk_seed: int) -> tuple[list, list, list, float]:
+    t = time.process_time()
+    s, m, e = _SCORER["ex"].play(k, chunk_seed)
+    return s.tolist(), m.tolist(), e.tolist(), time.process_time() - t
+
+
+def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,
+               cache_bits: int = 22, stdout=None, workers: int = 1) -> int:
+    """``tdplay bench 2048 --scores MODEL --games N --ply P``: N games inside numba, in chunks of ``chunk``
+    games seeded ``seed * 1_000_003 + chunk number``; with ``out`` each chunk is appended to a JSONL file
+    and a rerun continues from it (the same seed, ply and chunk size give the same games). ``workers``
+    processes play chunks side by side; the chunks are recorded in order, so the games, the file and
+    the figures do not depend on the number of workers."""
+    from eval.arena import resume_log
+    from games.g2048.model import load_model
 
     f = stdout or sys.stdout
     if games < 1:
         raise TdplayError("--games must be at least 1")
     if ply not in (1, 2, 3):
         raise TdplayError(f"--ply must be 1, 2 or 3, got {ply}")
+    if workers < 1:
+        raise TdplayError(f"--workers must be at least 1, got {workers}")
     chunk = chunk or {1: 100, 2: 10, 3: 2}[ply]
-    net, meta = load_model(model)
+    _, meta = load_model(model)          # refuse a bad file before starting any worker
     header = {"type": "header", "model": os.path.abspath(model), "ply": ply, "seed": seed, "chunk": chunk}
     rows = resume_log(out, header, "scores file", "run", lambda row, i: row.get("chunk") == i)
     if rows:
         print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
-    ex = Expectimax(net, ply=ply, cache_bits=cache_bits)
-    ex.play(1, 12345)  # compile outside the timing
-    ex.reset()
     done = sum(len(r["scores"]) for r in rows)
-    t_wall, t_cpu, moves = time.perf_counter(), time.process_time(), 0
+    todo = []                            # (chunk number, games) still to play
+    while done + sum(k for _, k in todo) < games:
+        todo.append((len(rows) + len(todo), min(chunk, games - done - sum(k for _, k in todo))))
+    pool = None
+    if workers > 1 and len(todo) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_scorer_init,
+                                   initargs=(model, ply, cache_bits))
+        [x.result() for x in [pool.submit(_scorer_ready) for _ in range(2 * workers)]]  # warm-ups done
+    else:
+        _scorer_init(model, ply, cache_bits)
+    t_wall, cpu, moves = time.perf_counter(), 0.0, 0
     last = t_wall
-    while done < games:
-        k = min(chunk, games - done)
-        s, m, e = ex.play(k, (seed * 1_000_003 + len(rows)) % (2 ** 32))
-        row = {"chunk": len(rows), "scores": s.tolist(), "moves": m.tolist(), "maxexp": e.tolist()}
-        rows.append(row)
-        done += k
-        moves += int(m.sum())
-        if out:
-            with open(out, "a") as fh:
-                fh.write(json.dumps(row) + "\n")
-        if time.perf_counter() - last > 15 and done < games:
-            last = time.perf_counter()
-            sc = np.concatenate([r["scores"] for r in rows])
-            print(f"  {done}/{games} games, mean {sc.mean():,.0f}, {last - t_wall:.0f} s", file=f, flush=True)
-    dw, dc = time.perf_counter() - t_wall, time.process_time() - t_cpu
+    try:
+        results = (pool.map(_score_chunk, [k for _, k in todo], [(seed * 1_000_003 + c) % (2 ** 32) for c, _ in todo])
+                   if pool else (_score_chunk(k, (seed * 1_000_003 + c) % (2 ** 32)) for c, k in todo))
+        for (c, k), (s, m, e, dt) in zip(todo, results):   # in chunk order, whatever finished first
+            row = {"chunk": c, "scores": s, "moves": m, "maxexp": e}
+            rows.append(row)
+            done += k
+            moves += int(sum(m))
+            cpu += dt
+            if out:
+                with open(out, "a") as fh:
+                    fh.write(json.dumps(row) + "\n")
+            if time.perf_counter() - last > 15 and done < games:
+                last = time.perf_counter()
+                sc = np.concatenate([r["scores"] for r in rows])
+                print(f"  {done}/{games} games, mean {sc.mean():,.0f}, {last - t_wall:.0f} s", file=f, flush=True)
+    finally:
+        if pool:
+            pool.shutdown(cancel_futures=True)
+    dw = time.perf_counter() - t_wall
     sc = np.concatenate([r["scores"] for r in rows])[:games]
     me = np.concatenate([r["maxexp"] for r in rows])[:games]
     label = f"{os.path.basename(model)} ({meta.get('encoder', '?')}) at {ply}-ply"
     print(scores_summary(sc, me, label), file=f)
-    speed = (f"{moves / max(dw, 1e-9):,.0f} moves/s wall, {moves / max(dc, 1e-9):,.0f} per CPU second"
-             if moves else "no new games played")
+    speed = (f"{moves / max(dw, 1e-9):,.0f} moves/s wall ({workers} worker{'s' * (workers > 1)}), "
+             f"{moves / max(cpu, 1e-9):,.0f} per CPU second" if moves else "no new games played")
     print(f"  {speed}; {dw:.1f} s; seed {seed}" + (f"; games in {out}" if out else ""), file=f)
     return 0
 

@@ -149,6 +149,15 @@ def test_scores_tool_resumes(tmp_path):
     buf3 = io.StringIO()
     run_scores(str(model), 9, 1, seed=1, chunk=3, stdout=buf3)
     assert buf3.getvalue().splitlines()[1] == buf2.getvalue().splitlines()[2]
+    # two worker processes play the same chunks, recorded in the same order
+    out2 = tmp_path / "scores2.jsonl"
+    run_scores(str(model), 9, 1, seed=1, out=str(out2), chunk=3, stdout=io.StringIO(), workers=2)
+    assert out2.read_text().splitlines()[1:] == out_file.read_text().splitlines()[1:]
+    buf4 = io.StringIO()
+    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf4, workers=2)
+    buf5 = io.StringIO()
+    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf5)
+    assert buf4.getvalue().splitlines()[:3] == buf5.getvalue().splitlines()[:3] and "2 workers" in buf4.getvalue()
     assert COMMANDS["bench"](["--scores", str(model), "--games", "2", "--ply", "2"]) == 0
     assert COMMANDS["bench"](["--scores", str(tmp_path / "missing.npz"), "--games", "2"]) == 2
 
