@@ -70,6 +70,19 @@ def _dispatch(command: str, argv: list[str]) -> int:
     return int(cmds[command](rest) or 0)
 
 
+def _stop_like_ctrl_c() -> None:
+    """``kill PID`` (SIGTERM) and ``kill -INT PID`` stop a training run as Ctrl-C does, even one
+    started in the background, where the shell has SIGINT ignored: the run ends at once, its last
+    checkpoint intact, with the message that says how to resume."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def cmd_train(argv: list[str]) -> int:
     p = parser("tdplay train", "Train an agent by TD(λ) self-play; checkpoints, resume, metrics, evaluation.",
                "tdplay train backgammon --games 20000 --out runs/bg --eval-every 5000")
@@ -109,6 +122,7 @@ def cmd_train(argv: list[str]) -> int:
     cfg.tensorboard = not a.no_tensorboard
     cfg.progress = not a.no_progress
     trainer = SelfPlayTrainer(game, learner, cfg)
+    _stop_like_ctrl_c()
     try:
         summary = trainer.run(resume=a.resume)
     except KeyboardInterrupt:

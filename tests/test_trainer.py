@@ -146,3 +146,24 @@ def test_periodic_evaluation_plays_the_learner_against_the_opponent(tmp_path):
     # TicTacToe returns ±1 / 0, so points = 2 * score - 1; the trained agent beats random
     assert float(last["points"]) == pytest.approx(2 * float(last["score"]) - 1, abs=1e-3)
     assert float(last["score"]) > 0.6 and 0 < float(last["ci"]) < 0.3
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_tdplay_train_stops_on_kill_like_ctrl_c_even_in_the_background(tmp_path, sig):
+    """``kill`` / ``kill -INT`` of a background run (whose shell ignores SIGINT) ends it with the
+    resume message and an intact checkpoint."""
+    out = tmp_path / "bg"
+    tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
+    proc = subprocess.Popen([tdplay, "train", "backgammon", "--games", "10000000", "--out", str(out), "--chunk", "50",
+                             "--checkpoint-every", "50", "--eval-every", "0", "--no-tensorboard", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    ck = out / "checkpoint.pt"
+    deadline = time.time() + 180
+    while time.time() < deadline and not ck.exists():
+        time.sleep(0.2)
+    assert ck.exists()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "continue with --resume" in err and "Traceback" not in err
+    assert load_checkpoint(str(ck))["games_played"] % 50 == 0
