@@ -159,13 +159,9 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
     ``tdplay bench 2048 --scores``."""
     if not out:
         return []
-    if not os.path.exists(out) or os.path.getsize(out) == 0:
+    first, rows = read_log(out, what, repair=True) if os.path.exists(out) else (None, [])
+    if first is None:  # no file, or only blank lines: start the log
         os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-        with open(out, "w") as f:
-            f.write(json.dumps(header) + "\n")
-        return []
-    first, rows = read_log(out, what, repair=True)
-    if first is None:  # only blank lines: start the log afresh
         with open(out, "w") as f:
             f.write(json.dumps(header) + "\n")
         return []

@@ -30,7 +30,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from engine.game import Game, TdplayError
-from eval.arena import mean_ci
+from eval.arena import mean_ci, read_log
 
 RESULTS = "results.jsonl"
 FORMAT_VERSION = 1
@@ -312,7 +312,6 @@ def _run_ray(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bool
 def read_results(path: str, repair: bool = False) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
     """(header, game records) of a results file (``eval.arena.read_log``: a torn last line is skipped,
     and with ``repair`` cut off so that appends start on a clean line)."""
-    from eval.arena import read_log
     header, rows = read_log(path, "arena results file", repair)
     return header, [r for r in rows if r.get("type") == "game"]
 

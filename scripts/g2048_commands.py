@@ -190,11 +190,13 @@ def scores_summary(scores, maxexp, label: str) -> str:
 _SCORER: dict[str, Any] = {}
 
 
-def _scorer_init(model: str, ply: int, cache_bits: int) -> None:
-    """A scores worker process: load the model once and compile the search outside the timing."""
+def _scorer_init(model: str, ply: int, cache_bits: int, net: Any = None) -> None:
+    """A scores worker process (or this one, given the loaded ``net``): load the model once and
+    compile the search outside the timing."""
     from games.g2048.model import load_model
     from games.g2048.search import Expectimax
-    net, _ = load_model(model)
+    if net is None:
+        net, _ = load_model(model)
     ex = Expectimax(net, ply=ply, cache_bits=cache_bits)
     ex.play(1, 12345)
     ex.reset()
@@ -230,30 +232,31 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     if workers < 1:
         raise TdplayError(f"--workers must be at least 1, got {workers}")
     chunk = chunk or {1: 100, 2: 10, 3: 2}[ply]
-    _, meta = load_model(model)          # refuse a bad file before starting any worker
+    net, meta = load_model(model)        # refuse a bad file before starting any worker
     header = {"type": "header", "model": os.path.abspath(model), "ply": ply, "seed": seed, "chunk": chunk}
     rows = resume_log(out, header, "scores file", "run", lambda row, i: row.get("chunk") == i)
     if rows:
         print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
     done = sum(len(r["scores"]) for r in rows)
-    todo = []                            # (chunk number, games) still to play
-    while done + sum(k for _, k in todo) < games:
-        todo.append((len(rows) + len(todo), min(chunk, games - done - sum(k for _, k in todo))))
+    todo = []                            # (chunk number, games, chunk seed) still to play
+    for c, first in enumerate(range(done, games, chunk), start=len(rows)):
+        todo.append((c, min(chunk, games - first), (seed * 1_000_003 + c) % (2 ** 32)))
     pool = None
     if workers > 1 and len(todo) > 1:
+        net = None                       # each worker loads its own copy
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
         pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_scorer_init,
                                    initargs=(model, ply, cache_bits))
         [x.result() for x in [pool.submit(_scorer_ready) for _ in range(2 * workers)]]  # warm-ups done
     else:
-        _scorer_init(model, ply, cache_bits)
+        _scorer_init(model, ply, cache_bits, net)
     t_wall, cpu, moves = time.perf_counter(), 0.0, 0
     last = t_wall
     try:
-        results = (pool.map(_score_chunk, [k for _, k in todo], [(seed * 1_000_003 + c) % (2 ** 32) for c, _ in todo])
-                   if pool else (_score_chunk(k, (seed * 1_000_003 + c) % (2 ** 32)) for c, k in todo))
-        for (c, k), (s, m, e, dt) in zip(todo, results):   # in chunk order, whatever finished first
+        sizes, seeds = [k for _, k, _ in todo], [cs for _, _, cs in todo]
+        results = pool.map(_score_chunk, sizes, seeds) if pool else map(_score_chunk, sizes, seeds)
+        for (c, k, _), (s, m, e, dt) in zip(todo, results):   # in chunk order, whatever finished first
             row = {"chunk": c, "scores": s, "moves": m, "maxexp": e}
             rows.append(row)
             done += k
