@@ -162,16 +162,11 @@ def test_trainer_run_and_resume(tmp_path):
     assert (tmp_path / "a" / "model.pt").exists()
 
 
-def test_opening_games_and_match():
-    g = Checkers(openings="balanced")
-    s1 = g.new_initial_state(np.random.default_rng(5))
-    s2 = g.new_initial_state(np.random.default_rng(5))
-    assert s1 == s2 and s1.turn == 1 and len(s1.history) >= 1
+def test_match_openings_and_the_trainers_evaluation_on_the_deck(tmp_path):
+    # a game starts from the start position; openings come from the match's list
     assert G.new_initial_state(np.random.default_rng(5)) == G.new_initial_state()
-    with pytest.raises(TdplayError):
-        Checkers(openings="ballots")
-    deck = Checkers(openings="acf")
-    assert deck.new_initial_state(np.random.default_rng(5)) == deck.new_initial_state(np.random.default_rng(5))
+    with pytest.raises(TypeError):
+        Checkers(openings="acf")
     ops = G.default_openings()
     # 156 ACF ballots (White to move after 3 moves), then their 156 four-move extensions (Black to move)
     assert len(ops) == 312 and len(set(ops)) == 312
@@ -182,3 +177,13 @@ def test_opening_games_and_match():
     summary = Tournament(G, cfg).run()
     pair = summary.pairs[0]
     assert pair.games == 4 and pair.wins + pair.draws + pair.losses == 4
+    # the trainer's periodic evaluation plays the deck: deterministic agents on the same ballots give
+    # the same result whatever the evaluation's seed, and the Tournament holds the deck's openings
+    from training.trainer import SelfPlayTrainer, TrainConfig
+    cfg = TrainConfig(games=2, chunk=2, checkpoint_every=2, out=str(tmp_path / "e"), seed=3, eval_games=6,
+                      eval_opponent="alphabeta:depth=1", tensorboard=False, progress=False)
+    t = SelfPlayTrainer(G, _small(), cfg)
+    first = t.evaluate()
+    t.chunks_done = 7                     # another evaluation seed
+    assert t.evaluate() == {**first, "games": t.games_played}
+    assert Tournament(G, TournamentConfig(["a", "b"], games=6)).openings == ops

@@ -134,13 +134,11 @@ class SelfPlayTrainer:
             m, ci = mean_ci(scores)
             return {"games": self.games_played, "opponent": "none", "points": round(m, 4), "ci": round(ci, 4)}
         from eval.tournament import Tournament, TournamentConfig
-        # a learner may evaluate on a variant of its game (checkers: random ACF ballots drawn from the
-        # pair's chance stream, since two deterministic agents from one start would replay two games);
-        # openings=[] keeps that start instead of a fixed opening list
+        # the match starts from the game's default openings where it has them (checkers: the ACF
+        # deck, each ballot twice with colours swapped), so every evaluation plays the same ballots
         match = TournamentConfig(["learner", cfg.eval_opponent], games=cfg.eval_games,
-                                 seed=chunk_seed(cfg.seed + 1, self.chunks_done), openings=[],
-                                 record_moves=False, bootstrap=0)
-        r = Tournament(getattr(self.learner, "eval_game", self.game), match, players={"learner": agent}).run().pairs[0]
+                                 seed=chunk_seed(cfg.seed + 1, self.chunks_done), record_moves=False, bootstrap=0)
+        r = Tournament(self.game, match, players={"learner": agent}).run().pairs[0]
         return {"games": self.games_played, "opponent": cfg.eval_opponent, "points": round(r.points, 4),
                 "ci": round(r.points_ci, 4), "score": round(r.score, 4)}
 

@@ -104,23 +104,18 @@ class Checkers(GameBase):
     num_players = 2
     stochastic = False
 
-    def __init__(self, rules: str = "wcdf", openings: str | None = None):
+    def __init__(self, rules: str = "wcdf"):
         rules = str(rules).lower()
         if rules not in ("wcdf", "openspiel"):
             raise TdplayError(f"checkers: unknown rules {rules!r}; use 'wcdf' or 'openspiel'")
-        if openings not in (None, "", "none", "acf", "balanced", "all"):
-            raise TdplayError(f"checkers: openings must be 'acf', 'balanced', 'all' or none, got {openings!r}")
         self.rules = rules
-        self.openings = None if openings in (None, "", "none") else openings
-        self._opening_list = None
         self.quiet_limit = 80 if rules == "wcdf" else 40
         # without repetitions a WCDF game has at most 24 man moves x 7 rows + 24 captures, each
         # followed by at most 79 quiet plies; OpenSpiel caps at 1000 actions. A practical bound:
         self.max_game_length = 2000 if rules == "wcdf" else 1000
 
     def __repr__(self):
-        extra = f", openings={self.openings!r}" if self.openings else ""
-        return f"Checkers(rules={self.rules!r}{extra})"
+        return f"Checkers(rules={self.rules!r})"
 
     @property
     def default_model(self) -> str:
@@ -157,19 +152,8 @@ class Checkers(GameBase):
         return CheckersState(b, w, k, turn, 0, (position_code(b, w, k, turn),))
 
     def new_initial_state(self, rng: np.random.Generator | None = None) -> CheckersState:
-        """The start position; with ``openings`` set and an ``rng`` given, the position after a
-        random opening: ``acf`` a ballot of the ACF deck, ``balanced`` a 3-ply opening with
-        |stored score| <= 30, ``all`` any 3-ply opening (see games.checkers.openings).
-        The arena draws the two games of a pair from the same rng stream, so both games of a pair
-        start from the same opening with colours swapped."""
-        if self.openings and rng is not None:
-            if self._opening_list is None:
-                from games.checkers.openings import acf_ballots, load_openings
-                if self.openings == "acf":
-                    self._opening_list = [list(b.moves) for b in acf_ballots()]
-                else:
-                    self._opening_list = load_openings(max_abs_score=30 if self.openings == "balanced" else None)
-            return self.opening_state(self._opening_list[int(rng.integers(len(self._opening_list)))])
+        """The start position. Matches give their openings as positions (``default_openings``, the
+        Tournament's opening list); self-play draws its own (``games.checkers.learner``)."""
         return self.make_state(INITIAL_B, INITIAL_W, 0, BLACK)
 
     def _raw(self, s: CheckersState):

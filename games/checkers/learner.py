@@ -416,12 +416,6 @@ class CheckersTDLearner:
         a.name = f"learner(depth={self.eval_depth})"
         return a
 
-    @property
-    def eval_game(self):
-        """The game the trainer should evaluate on: random ACF deck ballots (see Checkers(openings=))."""
-        from games.checkers import Checkers
-        return Checkers(rules=self.game.rules, openings="acf")
-
     def save_model(self, path: str) -> None:
         from engine.value import save_model
         save_model(path, torch_net(self.weights()), game="checkers", encoder=ENCODER,
