@@ -197,6 +197,8 @@ def _exit_with_parent(parent: int) -> None:
 def _worker_init(ctx: Context, parent: int | None = None) -> None:
     if parent is not None:
         _exit_with_parent(parent)
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the whole group: the parent stops the workers
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import torch
@@ -251,11 +253,14 @@ def _run_local(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bo
                 break
             for job in itertools.islice(jobs, len(done)):
                 pending.add(ex.submit(_worker_play, job))
+    except BaseException:   # interrupted (Ctrl-C, kill): the games in flight are not waited for
+        stop = True
+        raise
     finally:
         if pool is None or stop:
             procs = list((getattr(ex, "_processes", None) or {}).values())
             ex.shutdown(wait=not stop, cancel_futures=True)
-            if stop:  # games still running past an SPRT decision are not wanted
+            if stop:  # games still running past an SPRT decision or an interrupt are not wanted
                 for proc in procs:
                     proc.terminate()
 

@@ -71,10 +71,15 @@ def _dispatch(command: str, argv: list[str]) -> int:
 
 
 def _stop_like_ctrl_c() -> None:
-    """``kill PID`` (SIGTERM) and ``kill -INT PID`` stop a training run as Ctrl-C does, even one
-    started in the background, where the shell has SIGINT ignored: the run ends at once, its last
-    checkpoint intact, with the message that says how to resume."""
+    """``kill PID`` (SIGTERM) and ``kill -INT PID`` stop any command as Ctrl-C does, even one started
+    in the background, where the shell has SIGINT ignored: a training run ends at once with its last
+    checkpoint intact, an arena or benchmark with the games played so far in its results file, each
+    with the message that says how to resume."""
     import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():   # called from a thread (a test): leave them
+        return
 
     def stop(signum, frame):
         raise KeyboardInterrupt
@@ -122,7 +127,6 @@ def cmd_train(argv: list[str]) -> int:
     cfg.tensorboard = not a.no_tensorboard
     cfg.progress = not a.no_progress
     trainer = SelfPlayTrainer(game, learner, cfg)
-    _stop_like_ctrl_c()
     try:
         summary = trainer.run(resume=a.resume)
     except KeyboardInterrupt:
@@ -189,9 +193,17 @@ def cmd_arena(argv: list[str]) -> int:
     if a.workers < 1:
         raise CliError("--workers must be at least 1")
     from scripts.arena import run_arena
-    return run_arena(a.game, a.agents, a.games, a.out, a.seed, vs=a.vs, workers=a.workers, backend=a.backend,
-                     ray_address=a.ray_address, sprt=a.sprt, openings=a.openings, bench=a.bench,
-                     bootstrap=a.bootstrap)
+    try:
+        return run_arena(a.game, a.agents, a.games, a.out, a.seed, vs=a.vs, workers=a.workers, backend=a.backend,
+                         ray_address=a.ray_address, sprt=a.sprt, openings=a.openings, bench=a.bench,
+                         bootstrap=a.bootstrap)
+    except KeyboardInterrupt:
+        if a.out and not a.bench:
+            print(f"\ninterrupted: the games played so far are in {os.path.join(a.out, 'results.jsonl')}; "
+                  "run the same command again to continue", file=sys.stderr)
+        else:
+            print("\ninterrupted (without --out nothing is kept)", file=sys.stderr)
+        return 130
 
 
 def cmd_replay(argv: list[str]) -> int:
@@ -270,6 +282,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"tdplay: unknown command {name!r}; commands: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
+    _stop_like_ctrl_c()
     try:
         return COMMANDS[name][0](rest)
     except TdplayError as e:

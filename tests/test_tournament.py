@@ -3,6 +3,10 @@ worker-count invariance, replay and exports."""
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -155,6 +159,54 @@ def test_resume_after_a_kill_loses_nothing_and_plays_nothing_twice(tmp_path):
     # a different tournament in the same folder is refused with one clear line
     with pytest.raises(TdplayError, match="different tournament"):
         Tournament(TicTacToe(), TournamentConfig(specs, games=6, seed=4, out=str(out))).run()
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            kids += [int(x) for x in f.read().split()]
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return "\nState:\tZ" not in f.read()
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_tdplay_arena_stops_on_kill_with_its_workers_and_resumes(tmp_path, sig):
+    """``kill`` / ``kill -INT`` of a background arena (SIGINT ignored by its shell) with two workers:
+    it ends at once with the resume message, its workers end too, and the same command continues."""
+    out = tmp_path / "ar"
+    tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
+    cmd = [tdplay, "arena", "checkers", "--agents", "random", "alphabeta:depth=2", "--workers", "2",
+           "--out", str(out), "--bootstrap", "0", "--seed", "5"]
+    proc = subprocess.Popen(cmd + ["--games", "100000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    path = out / RESULTS
+    deadline = time.time() + 120
+    while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 6):
+        time.sleep(0.1)
+    workers = _children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "run the same command again to continue" in err and "Traceback" not in err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+    _, recs = read_results(str(path))
+    n = len(recs)
+    assert n >= 5
+    done = subprocess.run(cmd + ["--games", str(n + 4)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and f"{n} games already played" in done.stdout
+    _, recs = read_results(str(path))
+    assert sorted(r["id"] for r in recs) == list(range(n + 4))
 
 
 def test_results_do_not_depend_on_the_number_of_workers():
