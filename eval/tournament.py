@@ -194,17 +194,45 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="tdplay-parent-watch").start()
 
 
-def _worker_init(ctx: Context, parent: int | None = None) -> None:
-    if parent is not None:
-        _exit_with_parent(parent)
-    import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the whole group: the parent stops the workers
+def _one_thread() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import torch
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
         pass
+
+
+def _pool_init(parent: int, initializer: Callable[..., None], initargs: tuple) -> None:
+    _exit_with_parent(parent)
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the whole group: the parent stops the workers
+    _one_thread()
+    initializer(*initargs)
+
+
+def spawn_pool(workers: int, initializer: Callable[..., None], initargs: tuple = (),
+               mp_context: str = "spawn") -> ProcessPoolExecutor:
+    """Worker processes that their parent controls: each runs ``initializer(*initargs)`` once, exits
+    with its parent (even after ``kill -9``), leaves Ctrl-C to the parent and runs torch on one thread.
+    Close with ``close_pool``."""
+    import multiprocessing as mp
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context(mp_context), initializer=_pool_init,
+                               initargs=(os.getpid(), initializer, tuple(initargs)))
+
+
+def close_pool(pool: ProcessPoolExecutor, now: bool = False) -> None:
+    """Shut a pool down; ``now`` (an interrupt, a decided SPRT) ends the work in flight instead of
+    waiting for it."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=not now, cancel_futures=True)
+    if now:
+        for proc in procs:
+            proc.terminate()
+
+
+def _worker_init(ctx: Context) -> None:
+    _one_thread()
     _WORKER["p"] = _Player(ctx)
 
 
@@ -230,9 +258,7 @@ def _run_serial(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], b
 
 
 def make_pool(ctx: Context, workers: int, mp_context: str = "spawn") -> ProcessPoolExecutor:
-    import multiprocessing as mp
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context(mp_context), initializer=_worker_init,
-                               initargs=(ctx, os.getpid()))
+    return spawn_pool(workers, _worker_init, (ctx,), mp_context)
 
 
 def _run_local(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bool], workers: int,
@@ -257,12 +283,8 @@ def _run_local(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bo
         stop = True
         raise
     finally:
-        if pool is None or stop:
-            procs = list((getattr(ex, "_processes", None) or {}).values())
-            ex.shutdown(wait=not stop, cancel_futures=True)
-            if stop:  # games still running past an SPRT decision or an interrupt are not wanted
-                for proc in procs:
-                    proc.terminate()
+        if pool is None or stop:   # games still running past an SPRT decision or an interrupt are not wanted
+            close_pool(ex, now=stop)
 
 
 def _run_ray(ctx: Context, jobs: Iterator[Job], on_result: Callable[[dict], bool], workers: int,
@@ -706,7 +728,7 @@ def bench(game: Game | str, specs: Sequence[str], games: int = 40, workers: int 
                        pool=pool)
             par = time.perf_counter() - t1
         finally:
-            pool.shutdown()
+            close_pool(pool)
         rows2 = [json.loads(x) for x in recs2]
         same = sorted((r["id"], r["returns"], r["moves"]) for r in rows2) == \
             sorted((r["id"], r["returns"], r["moves"]) for r in rows)

@@ -17,6 +17,7 @@ Errors a user can cause (bad board text, bad model file) print one line to stder
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -214,6 +215,20 @@ def _score_chunk(k: int, chunk_seed: int) -> tuple[list, list, list, float]:
     return s.tolist(), m.tolist(), e.tolist(), time.process_time() - t
 
 
+def _in_order(pool, todo, window: int):
+    """``(chunk, result)`` in chunk order, with at most ``window`` chunks submitted at a time (a long
+    run neither queues every chunk up front nor waits for all of them when it is interrupted)."""
+    from collections import deque
+    todo = iter(todo)
+    queue = deque((t, pool.submit(_score_chunk, *t[1:])) for t in itertools.islice(todo, window))
+    while queue:
+        t, fut = queue.popleft()
+        result = fut.result()
+        for nxt in itertools.islice(todo, 1):
+            queue.append((nxt, pool.submit(_score_chunk, *nxt[1:])))
+        yield t, result
+
+
 def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,
                cache_bits: int = 22, stdout=None, workers: int = 1) -> int:
     """``tdplay bench 2048 --scores MODEL --games N --ply P``: N games inside numba, in chunks of ``chunk``
@@ -238,25 +253,23 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     if rows:
         print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
     done = sum(len(r["scores"]) for r in rows)
-    todo = []                            # (chunk number, games, chunk seed) still to play
-    for c, first in enumerate(range(done, games, chunk), start=len(rows)):
-        todo.append((c, min(chunk, games - first), (seed * 1_000_003 + c) % (2 ** 32)))
+    starts = range(done, games, chunk)   # the first game of each chunk still to play
+    todo = ((c, min(chunk, games - first), (seed * 1_000_003 + c) % (2 ** 32))   # (chunk, games, seed)
+            for c, first in enumerate(starts, start=len(rows)))
     pool = None
-    if workers > 1 and len(todo) > 1:
+    if workers > 1 and len(starts) > 1:
         net = None                       # each worker loads its own copy
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_scorer_init,
-                                   initargs=(model, ply, cache_bits))
+        from eval.tournament import spawn_pool
+        pool = spawn_pool(workers, _scorer_init, (model, ply, cache_bits))
         [x.result() for x in [pool.submit(_scorer_ready) for _ in range(2 * workers)]]  # warm-ups done
     else:
         _scorer_init(model, ply, cache_bits, net)
     t_wall, cpu, moves = time.perf_counter(), 0.0, 0
     last = t_wall
+    interrupted = False
     try:
-        sizes, seeds = [k for _, k, _ in todo], [cs for _, _, cs in todo]
-        results = pool.map(_score_chunk, sizes, seeds) if pool else map(_score_chunk, sizes, seeds)
-        for (c, k, _), (s, m, e, dt) in zip(todo, results):   # in chunk order, whatever finished first
+        results = _in_order(pool, todo, 4 * workers) if pool else ((t, _score_chunk(*t[1:])) for t in todo)
+        for (c, k, _), (s, m, e, dt) in results:   # in chunk order, whatever finished first
             row = {"chunk": c, "scores": s, "moves": m, "maxexp": e}
             rows.append(row)
             done += k
@@ -269,9 +282,15 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
                 last = time.perf_counter()
                 sc = np.concatenate([r["scores"] for r in rows])
                 print(f"  {done}/{games} games, mean {sc.mean():,.0f}, {last - t_wall:.0f} s", file=f, flush=True)
+    except BaseException:                # interrupted: the chunks in flight are not waited for
+        interrupted = True
+        if out:
+            print(f"\ninterrupted: {done} games are in {out}; run the same command again to continue", file=f)
+        raise
     finally:
         if pool:
-            pool.shutdown(cancel_futures=True)
+            from eval.tournament import close_pool
+            close_pool(pool, now=interrupted)
     dw = time.perf_counter() - t_wall
     sc = np.concatenate([r["scores"] for r in rows])[:games]
     me = np.concatenate([r["maxexp"] for r in rows])[:games]

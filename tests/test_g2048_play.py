@@ -6,11 +6,15 @@ import io
 import json
 import os
 import pathlib
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
+
+from processes import alive, children
 
 from games.g2048 import board as B
 from games.g2048.learner import NTupleLearner, train_td0_kernel, train_td0_reference_kernel
@@ -160,6 +164,35 @@ def test_scores_tool_resumes(tmp_path):
     assert buf4.getvalue().splitlines()[:3] == buf5.getvalue().splitlines()[:3] and "2 workers" in buf4.getvalue()
     assert COMMANDS["bench"](["--scores", str(model), "--games", "2", "--ply", "2"]) == 0
     assert COMMANDS["bench"](["--scores", str(tmp_path / "missing.npz"), "--games", "2"]) == 2
+
+
+def test_scores_tool_stops_on_kill_with_its_workers_and_resumes(tmp_path):
+    L = NTupleLearner(TINY, alpha=0.1)
+    L.play_episodes(30, 1)
+    model = tmp_path / "tiny.npz"
+    L.save_model(str(model))
+    out = tmp_path / "scores.jsonl"
+    tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
+    cmd = [tdplay, "bench", "2048", "--scores", str(model), "--ply", "2", "--chunk", "1", "--seed", "4",
+           "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd + ["--games", "1000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    deadline = time.time() + 120
+    while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 4):
+        time.sleep(0.1)
+    workers = children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(signal.SIGTERM)
+    stdout, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "run the same command again to continue" in stdout and "Traceback" not in err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(alive(w) for w in workers)
+    n = len(out.read_text().splitlines()) - 1
+    done = subprocess.run(cmd + ["--games", str(n + 2)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and f"resuming {out}: {n} games already played" in done.stdout
+    assert len(out.read_text().splitlines()) == 1 + n + 2
 
 
 def test_demo_short():

@@ -17,6 +17,7 @@ from eval.stats import (SPRT, bootstrap_ratings, elo_from_score, fit_bradley_ter
                         llr_trinomial, score_from_elo, sprt_bounds)
 from eval.tournament import (RESULTS, Tournament, TournamentConfig, job_for, job_id_of, pairs_of, read_results,
                              summarise)
+from processes import alive, children
 from toygames import ChanceNim, TicTacToe
 
 
@@ -161,22 +162,6 @@ def test_resume_after_a_kill_loses_nothing_and_plays_nothing_twice(tmp_path):
         Tournament(TicTacToe(), TournamentConfig(specs, games=6, seed=4, out=str(out))).run()
 
 
-def _children(pid: int) -> list[int]:
-    kids = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        with open(f"/proc/{pid}/task/{task}/children") as f:
-            kids += [int(x) for x in f.read().split()]
-    return kids
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return "\nState:\tZ" not in f.read()
-    except FileNotFoundError:
-        return False
-
-
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_tdplay_arena_stops_on_kill_with_its_workers_and_resumes(tmp_path, sig):
     """``kill`` / ``kill -INT`` of a background arena (SIGINT ignored by its shell) with two workers:
@@ -191,15 +176,15 @@ def test_tdplay_arena_stops_on_kill_with_its_workers_and_resumes(tmp_path, sig):
     deadline = time.time() + 120
     while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 6):
         time.sleep(0.1)
-    workers = _children(proc.pid)
+    workers = children(proc.pid)
     assert len(workers) >= 2
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130 and "run the same command again to continue" in err and "Traceback" not in err
     deadline = time.time() + 10
-    while time.time() < deadline and any(_alive(w) for w in workers):
+    while time.time() < deadline and any(alive(w) for w in workers):
         time.sleep(0.1)
-    assert not any(_alive(w) for w in workers)
+    assert not any(alive(w) for w in workers)
     _, recs = read_results(str(path))
     n = len(recs)
     assert n >= 5
