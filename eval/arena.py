@@ -1,7 +1,7 @@
 """The arena's game loop and its statistics: ``play_game`` plays one game between ready agents (every
 match, tournament, evaluation and terminal session goes through it), ``mean_ci`` and
 ``wilson_interval`` give the confidence intervals, and ``read_log`` / ``resume_log`` read the resumable
-JSONL logs.
+JSONL logs; ``native_match`` plays a tdplay agent against OpenSpiel's MCTS in OpenSpiel's own game.
 Matches themselves (seats, paired chance, openings, records, resume, workers) are scheduled by
 ``eval.tournament.Tournament``.
 
@@ -176,3 +176,37 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
         with open(out, "w") as f:
             f.write("".join(json.dumps(r) + "\n" for r in [first] + rows[:keep]))
     return rows[:keep]
+
+
+def native_match(spec: str, os_game_name: str = "checkers", games: int = 20, sims: int = 100,
+                 seed: int = 0, uct_c: float = 2.0, progress: Callable[[int, float], None] | None = None) -> dict:
+    """A tdplay agent (``spec``) against OpenSpiel's MCTS bot (random rollouts, ``sims`` simulations)
+    in OpenSpiel's own game; seats alternate. Returns the tdplay agent's record and score with a
+    95% Wilson interval (draws count half)."""
+    import pyspiel
+
+    from engine.adapters.openspiel_agents import mcts_bot, native_bridge, play_native
+    from engine.registry import load_agent
+    bridge = native_bridge(os_game_name)
+    os_game = pyspiel.load_game(os_game_name)
+    agent = load_agent(bridge.game, spec)
+    root = np.random.SeedSequence(seed)
+    w = d = l = 0
+    t0 = time.perf_counter()
+    for i in range(games):
+        rng = np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(i,)))
+        rs = np.random.RandomState(int(rng.integers(2 ** 31)))
+        bot = mcts_bot(os_game, sims, uct_c, 1, rs)
+        seat = i % 2
+        seats = [bot, bot]
+        seats[seat] = agent
+        returns, _ = play_native(bridge, seats, os_game, rng)
+        r = returns[seat]
+        w, d, l = w + (r > 0), d + (r == 0), l + (r < 0)
+        if progress:
+            progress(i, r)
+    n = w + d + l
+    score = (w + 0.5 * d) / n if n else math.nan
+    return {"game": os_game_name, "agent": spec, "opponent": f"open_spiel MCTSBot(sims={sims}, uct_c={uct_c}, "
+            "random rollouts)", "games": n, "wins": w, "draws": d, "losses": l, "score": score,
+            "score_ci": wilson_interval(w + 0.5 * d, n), "seconds": round(time.perf_counter() - t0, 1)}

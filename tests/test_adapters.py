@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from engine.game import CHANCE, TERMINAL
+from engine.game import CHANCE, TERMINAL, TdplayError
 from engine.registry import load_game, register_agent
 
 pyspiel = pytest.importorskip("pyspiel")
@@ -69,7 +69,7 @@ def test_codec_plans_cover_every_move_and_walk_back(name, games):
 
 def test_backgammon_codec_uses_openspiel_ids():
     """On non-double rolls, for both players, our action ids are among OpenSpiel's own."""
-    from engine.adapters.openspiel_agents import BackgammonBridge
+    from games.backgammon.openspiel_bridge import BackgammonBridge
     br = BackgammonBridge()
     c = codec_for(br.game)
     st = pyspiel.load_game("backgammon").new_initial_state()
@@ -128,7 +128,7 @@ def test_gymnasium_2048_env():
     import gymnasium as gym
     from gymnasium.utils.env_checker import check_env
 
-    import engine.adapters.gymnasium_env  # noqa: F401
+    import games.g2048.gym_env  # noqa: F401
     env = gym.make("tdplay/2048-v0", render_mode="ansi")
     check_env(env.unwrapped, skip_render_check=False)
     obs, info = env.reset(seed=1)
@@ -176,7 +176,7 @@ def test_openspiel_agents_play_our_games():
 
 def test_backgammon_bridge_matches_openspiel_moves():
     """Our legal plays of the converted state == the positions OpenSpiel's sub-actions reach."""
-    from engine.adapters.openspiel_agents import BackgammonBridge
+    from games.backgammon.openspiel_bridge import BackgammonBridge
     br = BackgammonBridge()
     os_game = pyspiel.load_game("backgammon")
     rng = np.random.default_rng(8)
@@ -209,9 +209,9 @@ def test_backgammon_bridge_matches_openspiel_moves():
 
 @pytest.mark.parametrize("name", ["checkers", "2048", "backgammon"])
 def test_tdplay_agents_play_native_openspiel_games(name):
-    from engine.adapters.openspiel_agents import BRIDGES, play_native
+    from engine.adapters.openspiel_agents import native_bridge, play_native
     from engine.agents import RandomAgent
-    br = BRIDGES[name]()
+    br = native_bridge(name)
     os_game = pyspiel.load_game(name)
     for i in range(2):
         returns, moves = play_native(br, [RandomAgent()] * os_game.num_players(), os_game,
@@ -220,7 +220,10 @@ def test_tdplay_agents_play_native_openspiel_games(name):
 
 
 def test_native_match_alphabeta_vs_openspiel_mcts_small():
-    from engine.adapters.openspiel_agents import native_match
+    from engine.adapters.openspiel_agents import native_bridge
+    from eval.arena import native_match
+    with pytest.raises(TdplayError, match="no bridge"):
+        native_bridge("random_walk")
     r = native_match("alphabeta:depth=2", "checkers", games=2, sims=10, seed=1)
     assert r["games"] == 2 and r["wins"] + r["draws"] + r["losses"] == 2
     assert 0.0 <= r["score_ci"][0] <= r["score"] <= r["score_ci"][1] <= 1.0

@@ -49,7 +49,7 @@ def _masks(st) -> tuple[int, int, int]:
 
 @functools.lru_cache(maxsize=1)
 def _bridge():
-    from engine.adapters.openspiel_agents import CheckersBridge
+    from games.checkers.openspiel_bridge import CheckersBridge
     return CheckersBridge()
 
 

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.game import TERMINAL
-from games.random_walk import RandomWalk
+from engine.game import TERMINAL, Game
+from engine.registry import load_game
 from training.td import tabular_td_lambda
 
 LAMBDAS = (0.0, 0.4, 0.8, 0.9, 0.95, 0.975, 0.99, 1.0)
@@ -35,7 +35,7 @@ class RandomWalkResult:
         return "\n".join(rows)
 
 
-def sample_episodes(game: RandomWalk, n: int, rng: np.random.Generator):
+def sample_episodes(game: Game, n: int, rng: np.random.Generator):
     """Episodes as padded arrays of state indices (1..19 mapped to rows 0..18 of the value table)."""
     walks = []
     for _ in range(n):
@@ -57,7 +57,7 @@ def sample_episodes(game: RandomWalk, n: int, rng: np.random.Generator):
 
 
 def run(runs: int = 100, episodes: int = 10, lambdas=LAMBDAS, alphas=ALPHAS, seed: int = 0) -> RandomWalkResult:
-    game = RandomWalk(19)
+    game = load_game("random_walk", n_states=19)   # the registered game (games.random_walk)
     truth = game.true_values()
     rng = np.random.default_rng(seed)
     samples = [sample_episodes(game, episodes, rng) for _ in range(runs)]

@@ -11,11 +11,12 @@ Agents (``make_openspiel_agent``; spec kind ``openspiel``):
   (``openspiel:mcts,sims=N`` / ``openspiel:random`` once the registry accepts a bare first word,
   see ``SPEC_POSITIONAL``.)
 
-OpenSpiel's native games (``play_native``, ``native_match``): a tdplay agent plays OpenSpiel's own
-``backgammon``, ``checkers`` or ``2048``. At each of its turns the native state is converted to
-ours (``NativeBridge.to_tdplay``), the agent picks a full move, and the native actions that play it
-are found by searching the native sub-actions until the player changes for the one whose resulting
-board equals our afterstate.
+OpenSpiel's native games (``play_native``; ``eval.arena.native_match`` for a match): a tdplay agent
+plays OpenSpiel's own ``backgammon``, ``checkers`` or ``2048``. At each of its turns the native state
+is converted to ours (``NativeBridge.to_tdplay``; each game's bridge lives with its rules, e.g.
+``games/checkers/openspiel_bridge.py``), the agent picks a full move, and the native actions that
+play it are found by searching the native sub-actions until the player changes for the one whose
+resulting board equals our afterstate.
 """
 from __future__ import annotations
 
@@ -40,7 +41,8 @@ def openspiel_game_for(game: Game):
     return pyspiel.load_game(f"tdplay_{game.name}", params)
 
 
-def _mcts_bot(os_game, sims: int, uct_c: float, rollouts: int, rs: np.random.RandomState):
+def mcts_bot(os_game, sims: int, uct_c: float, rollouts: int, rs: np.random.RandomState):
+    """OpenSpiel's ``MCTSBot`` with random rollouts on ``os_game``."""
     from open_spiel.python.algorithms import mcts
     evaluator = mcts.RandomRolloutEvaluator(n_rollouts=rollouts, random_state=rs)
     return mcts.MCTSBot(os_game, uct_c, sims, evaluator, random_state=rs, solve=False)
@@ -60,7 +62,7 @@ class OpenSpielBotAgent:
         self.player = player
         self.rs = np.random.RandomState(int(rng.integers(2 ** 31)))
         if self.bot_kind == "mcts":
-            self.bot = _mcts_bot(self.os_game, self.sims, self.uct_c, self.rollouts, self.rs)
+            self.bot = mcts_bot(self.os_game, self.sims, self.uct_c, self.rollouts, self.rs)
         else:
             from open_spiel.python.bots.uniform_random import UniformRandomBot
             self.bot = UniformRandomBot(player, self.rs)
@@ -127,121 +129,15 @@ class NativeBridge:
         pass
 
 
-class CheckersBridge(NativeBridge):
-    """OpenSpiel ``checkers``: (row, col) is our (7-row, 7-col); its draw counter (40 plies without a
-    capture) is followed from the moves, as its state string does not show it."""
-
-    os_name = "checkers"
-
-    def __init__(self):
-        from games.checkers import Checkers
-        self.game = Checkers(rules="openspiel")
-        self.quiet = 0
-
-    def new_game(self) -> None:
-        self.quiet = 0
-
-    def board_key(self, st):
-        b = w = k = 0
-        rows = str(st).splitlines()[:8]
-        for row in range(8):
-            for col in range(8):
-                ch = rows[row][1 + col]
-                if ch == ".":
-                    continue
-                bit = 1 << (4 * (7 - row) + (7 - col) // 2)
-                if ch in "o8":
-                    b |= bit
-                else:
-                    w |= bit
-                if ch in "8*":
-                    k |= bit
-        return b, w, k
-
-    def after_key(self, s):
-        return s.b, s.w, s.k
-
-    def to_tdplay(self, st):
-        from games.checkers.game import CheckersState, position_code
-        b, w, k = self.board_key(st)
-        t = st.current_player()
-        return CheckersState(b, w, k, t, self.quiet, (position_code(b, w, k, t),))
-
-    def observe(self, st_before, st_after) -> None:
-        nb = bin(sum(self.board_key(st_before)[:2])).count("1")
-        na = bin(sum(self.board_key(st_after)[:2])).count("1")
-        self.quiet = 0 if na < nb else self.quiet + 1
-
-
-class G2048Bridge(NativeBridge):
-    """OpenSpiel ``2048``: the observation tensor holds the 16 tile values row-major; the same move
-    ids. Its returns so far are our score."""
-
-    os_name = "2048"
-
-    def __init__(self):
-        from games.g2048.game import G2048
-        self.game = G2048()
-
-    def board_key(self, st):
-        from games.g2048 import board as B
-        vals = [int(v) for v in st.observation_tensor(0)]
-        return B.from_cells(v.bit_length() - 1 if v else 0 for v in vals)
-
-    def after_key(self, s):
-        return s.board
-
-    def native_actions(self, st, s, m) -> list[int]:
-        # the same ids; OpenSpiel's legal list sometimes omits a move that does change the board
-        # (see tests/test_g2048_openspiel.py) but its apply_action plays it
-        return [int(m)]
-
-    def to_tdplay(self, st):
-        from games.g2048.game import G2048State
-        return G2048State(self.board_key(st), int(round(st.returns()[0])), False)
-
-
-class BackgammonBridge(NativeBridge):
-    """OpenSpiel ``backgammon``: ``board(p, pos)``; player 0 ('x') owns point ``24 - pos``, player 1
-    ('o') point ``pos + 1``; borne-off counts come from the state string (``Scores, X: a, O: b``),
-    the bar holds the rest, the dice from ``Dice: dd``."""
-
-    os_name = "backgammon"
-
-    def __init__(self):
-        from games.backgammon import Backgammon
-        self.game = Backgammon()
-
-    def _rows(self, st):
-        text = str(st)
-        line = next(ln for ln in text.splitlines() if ln.startswith("Scores"))
-        off = [int(line.split("X:")[1].split(",")[0]), int(line.split("O:")[1])]
-        rows = np.zeros((2, 25), np.int64)
-        for pos in range(24):
-            rows[0, 23 - pos] = st.board(0, pos)
-            rows[1, pos] = st.board(1, pos)
-        for p in (0, 1):
-            rows[p, 24] = 15 - rows[p, :24].sum() - off[p]
-        return rows, text
-
-    def board_key(self, st):
-        rows, _ = self._rows(st)
-        return rows.astype(np.int8).tobytes()
-
-    def after_key(self, s):
-        return s.board
-
-    def to_tdplay(self, st):
-        rows, text = self._rows(st)
-        dice_line = next(ln for ln in text.splitlines() if ln.startswith("Dice:"))
-        d = [int(c) for c in dice_line.split(":")[1].strip()]
-        if len(d) != 2:
-            raise TdplayError(f"cannot read the dice from {dice_line!r}")
-        return self.game.state_from_rows(rows, st.current_player(), (d[0], d[1]))
-
-
-BRIDGES: dict[str, Callable[[], NativeBridge]] = {
-    "checkers": CheckersBridge, "2048": G2048Bridge, "backgammon": BackgammonBridge}
+def native_bridge(os_game_name: str) -> NativeBridge:
+    """The bridge to OpenSpiel's native game of that name, from the tdplay game of the same name
+    (its ``openspiel_bridge()``, kept with the game's rules in ``games/``)."""
+    from engine.registry import load_game
+    game = load_game(os_game_name)
+    make = getattr(game, "openspiel_bridge", None)
+    if make is None:
+        raise TdplayError(f"{os_game_name}: no bridge to an OpenSpiel native game")
+    return make()
 
 
 def native_actions_for(bridge: NativeBridge, st, target) -> list[int]:
@@ -296,37 +192,3 @@ def play_native(bridge: NativeBridge, seats: Sequence[Any], os_game, rng: np.ran
                 st.apply_action(int(agent.step(st)))
         bridge.observe(before, st)
     raise TdplayError(f"{bridge.os_name}: game exceeded {max_actions} actions")
-
-
-def native_match(spec: str, os_game_name: str = "checkers", games: int = 20, sims: int = 100,
-                 seed: int = 0, uct_c: float = 2.0, progress: Callable[[int, float], None] | None = None) -> dict:
-    """A tdplay agent (``spec``) against OpenSpiel's MCTS bot (random rollouts, ``sims`` simulations)
-    in OpenSpiel's own game; seats alternate. Returns the tdplay agent's record and score with a
-    95% Wilson interval (draws count half)."""
-    import pyspiel
-
-    from engine.registry import load_agent
-    from eval.arena import wilson_interval
-    bridge = BRIDGES[os_game_name]()
-    os_game = pyspiel.load_game(os_game_name)
-    agent = load_agent(bridge.game, spec)
-    root = np.random.SeedSequence(seed)
-    w = d = l = 0
-    t0 = time.perf_counter()
-    for i in range(games):
-        rng = np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(i,)))
-        rs = np.random.RandomState(int(rng.integers(2 ** 31)))
-        bot = _mcts_bot(os_game, sims, uct_c, 1, rs)
-        seat = i % 2
-        seats = [bot, bot]
-        seats[seat] = agent
-        returns, _ = play_native(bridge, seats, os_game, rng)
-        r = returns[seat]
-        w, d, l = w + (r > 0), d + (r == 0), l + (r < 0)
-        if progress:
-            progress(i, r)
-    n = w + d + l
-    score = (w + 0.5 * d) / n if n else math.nan
-    return {"game": os_game_name, "agent": spec, "opponent": f"open_spiel MCTSBot(sims={sims}, uct_c={uct_c}, "
-            "random rollouts)", "games": n, "wins": w, "draws": d, "losses": l, "score": score,
-            "score_ci": wilson_interval(w + 0.5 * d, n), "seconds": round(time.perf_counter() - t0, 1)}

@@ -392,6 +392,11 @@ class Backgammon(GameBase):
             raise TdplayError(f"backgammon has no encoder {name!r}; known: {Tesauro198.name}")
         return Tesauro198()
 
+    def openspiel_bridge(self):
+        """Conversions from OpenSpiel's native ``backgammon``."""
+        from games.backgammon.openspiel_bridge import BackgammonBridge
+        return BackgammonBridge()
+
     def make_search(self, net, ply: int, *, time_s: float | None = None, keep: int | None = None,
                     margin: float | None = None, encoder: str | None = None):
         """Hook for ``td:`` agents: the numba 1/2/3-ply search on ``net`` (a 198-H-5 sigmoid MLP), or

@@ -133,6 +133,11 @@ class Checkers(GameBase):
         from games.checkers.learner import net_from_torch
         return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
 
+    def openspiel_bridge(self):
+        """Conversions from OpenSpiel's native ``checkers`` (its rules: ``rules="openspiel"``)."""
+        from games.checkers.openspiel_bridge import CheckersBridge
+        return CheckersBridge()
+
     def default_openings(self) -> list[str]:
         """Match openings as FEN: the 156 ACF three-move ballots in ACF order, then their 156
         four-move extensions (``games.checkers.openings.match_openings``). ``tdplay arena checkers``

@@ -68,6 +68,11 @@ class G2048(GameBase):
     max_game_length = 16 * (1 << B.MAX_EXP) // 2
 
     # -- cycle ----------------------------------------------------------------------------------
+    def openspiel_bridge(self):
+        """Conversions from OpenSpiel's native ``2048``."""
+        from games.g2048.openspiel_bridge import G2048Bridge
+        return G2048Bridge()
+
     def new_initial_state(self, rng: np.random.Generator | None = None) -> G2048State:
         """Two spawned tiles, a decision node. ``rng=None`` draws from fresh OS entropy."""
         rng = rng if rng is not None else np.random.default_rng()

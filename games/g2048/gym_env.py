@@ -1,7 +1,7 @@
 """Gymnasium environment for 2048: ``tdplay/2048-v0`` (registered when this module is imported).
 
     import gymnasium as gym
-    import engine.adapters.gymnasium_env  # registers tdplay/2048-v0
+    import games.g2048.gym_env  # registers tdplay/2048-v0
     env = gym.make("tdplay/2048-v0", render_mode="ansi")
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(info["action_mask"].argmax())
@@ -73,4 +73,4 @@ class G2048Env(gym.Env):
 
 
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="engine.adapters.gymnasium_env:G2048Env")
+    gym.register(id=ENV_ID, entry_point="games.g2048.gym_env:G2048Env")
