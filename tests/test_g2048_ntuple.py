@@ -181,8 +181,11 @@ def test_model_round_trip_and_refusals(tmp_path):
         load_model(str(foreign))
     text = tmp_path / "x.npz"
     text.write_text("hello")
-    with pytest.raises(TdplayError, match="not a tdplay"):
+    with pytest.raises(TdplayError, match="not a tdplay 2048 model file .not an .npz archive") as refused:
         load_model(str(text))
+    assert "pickle" not in str(refused.value)   # numpy's own message would suggest loading it unsafely
+    with pytest.raises(TdplayError, match="not an .npz archive"):
+        load_model(str(tmp_path))
     with pytest.raises(TdplayError, match="does not exist"):
         load_model(str(tmp_path / "nope.npz"))
     other = tmp_path / "other.npz"

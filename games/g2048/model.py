@@ -58,6 +58,8 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise TdplayError(f"2048 model {path!r} does not exist")
+    if os.path.isdir(path) or not zipfile.is_zipfile(path):
+        raise TdplayError(f"{path!r} is not a tdplay 2048 model file (not an .npz archive)")
     try:
         z = np.load(path, allow_pickle=False)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
