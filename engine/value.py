@@ -173,13 +173,26 @@ def load_model(path: str, *, game: str | None = None, encoder: str | None = None
 
 def safe_torch_load(path: str) -> Any:
     """``torch.load(weights_only=True)`` with every failure turned into one clear ModelFileError."""
+    import zipfile
+
     torch = _torch()
+    if os.path.isdir(path):
+        raise ModelFileError(f"{path}: a folder, not a model or checkpoint file")
     if not os.path.isfile(path):
         raise ModelFileError(f"{path}: no such file")
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{path}: unreadable or corrupt file (not a torch archive, or truncated)")
+    with zipfile.ZipFile(path) as z:
+        if not any(n.endswith("/data.pkl") for n in z.namelist()):
+            raise ModelFileError(f"{path}: not a torch model or checkpoint file (a zip archive without torch's "
+                                 "data.pkl; 2048 models are .npz files for ntuple: agents)")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # truncated zip, bad magic, disallowed pickle global ...
-        reason = str(e).strip().splitlines()[0][:160] if str(e).strip() else type(e).__name__
+        if "weights only" in str(e).lower() or "weights_only" in str(e):
+            reason = "it holds Python objects besides tensors, which tdplay never unpickles"
+        else:
+            reason = str(e).strip().splitlines()[0][:160] if str(e).strip() else type(e).__name__
         raise ModelFileError(f"{path}: unreadable or corrupt file ({reason})") from None
 
 

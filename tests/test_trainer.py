@@ -121,6 +121,11 @@ def test_checkpoint_refuses_foreign_truncated_and_mismatched_files(tmp_path):
         load_checkpoint(str(tmp_path / "foreign.pt"))
     with pytest.raises(ModelFileError, match="no such file"):
         load_checkpoint(str(tmp_path / "missing.pt"))
+    with pytest.raises(ModelFileError, match="a folder, not a model or checkpoint file"):
+        load_checkpoint(str(tmp_path))
+    np.savez(tmp_path / "n.npz", weights=np.zeros(3))   # a zip archive, but not torch's
+    with pytest.raises(ModelFileError, match="not a torch model or checkpoint file"):
+        load_checkpoint(str(tmp_path / "n.npz"))
 
 
 class Evil:
@@ -130,8 +135,9 @@ class Evil:
 
 def test_checkpoint_never_unpickles_arbitrary_objects(tmp_path):
     torch.save({"format": "tdplay-checkpoint", "x": Evil()}, tmp_path / "evil.pt")
-    with pytest.raises(ModelFileError, match="corrupt"):
+    with pytest.raises(ModelFileError, match="corrupt.*never unpickles") as refused:
         load_checkpoint(str(tmp_path / "evil.pt"))
+    assert "weights_only" not in str(refused.value)   # torch's own message suggests loading it unsafely
 
 
 def test_periodic_evaluation_plays_the_learner_against_the_opponent(tmp_path):
