@@ -198,7 +198,9 @@ def cmd_arena(argv: list[str]) -> int:
                          ray_address=a.ray_address, sprt=a.sprt, openings=a.openings, bench=a.bench,
                          bootstrap=a.bootstrap)
     except KeyboardInterrupt:
-        if a.out and not a.bench:
+        if a.bench:
+            print("\ninterrupted", file=sys.stderr)
+        elif a.out:
             print(f"\ninterrupted: the games played so far are in {os.path.join(a.out, 'results.jsonl')}; "
                   "run the same command again to continue", file=sys.stderr)
         else:
