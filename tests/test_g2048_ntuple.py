@@ -168,6 +168,22 @@ def test_model_round_trip_and_refusals(tmp_path):
     net_s, _ = load_model(str(sparse))
     np.testing.assert_array_equal(net_s.weights, net16.weights)  # same float16 values, zeros kept
     assert sparse.stat().st_size < p16.stat().st_size
+    # an optimistically initialised net: its untouched weights hold the initial value, which the
+    # sparse file records once instead of storing every weight
+    opt = NTupleLearner(TINY, init=50000)
+    opt.play_episodes(20, seed=2)
+    fill = np.float32(50000 / opt.net.num_features)
+    untouched = opt.net.weights == fill
+    assert 0.5 < untouched.mean() < 1
+    opt_path = tmp_path / "opt.npz"
+    opt.save_model(str(opt_path), dtype="sparse16")
+    back, meta_o = load_model(str(opt_path))
+    assert meta_o["fill"] == pytest.approx(float(fill))
+    assert np.array_equal(back.weights[untouched], opt.net.weights[untouched])
+    np.testing.assert_array_equal(back.weights, np.where(untouched, fill, opt.net.weights.astype(np.float16)))
+    dense16 = tmp_path / "opt16.npz"
+    opt.save_model(str(dense16), dtype="float16")
+    assert opt_path.stat().st_size < (1 - untouched.mean()) * dense16.stat().st_size * 1.5
 
     with pytest.raises(TdplayError, match="expected"):
         load_model(str(p), expect_encoder="ntuple_4x6patt_v1")

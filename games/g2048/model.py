@@ -5,8 +5,9 @@ A model is an ``.npz`` archive (``numpy.savez``; never pickled, always read with
 
 - ``weights``: the flat weight array, float32 or float16 (``dtype="float16"`` halves the file; the
   values are widened to float32 on load); or, with ``dtype="sparse16"`` (the shipped models), only the
-  weights training ever touched: ``index_gaps`` (uint32 gaps between the indices of the non-zero
-  weights) and ``values`` (their float16 values), zlib-compressed — most of a 16^6 table is never
+  weights training ever touched: ``index_gaps`` (uint32 gaps between the indices of the weights
+  that differ from ``meta["fill"]``, the value the untouched ones hold: 0, or the optimistic initial
+  value) and ``values`` (their float16 values), zlib-compressed — most of a 16^6 table is never
   visited, so this is about a tenth of the float32 size;
 - ``meta``: UTF-8 JSON as uint8, ``{"format": "tdplay-ntuple", "version": 1, "game": "2048",
   "encoder": "ntuple_4x6patt_v1", "patterns": "012345 ...", "size": N, "config": {...}, ...}``.
@@ -37,17 +38,29 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
     meta = {"format": FORMAT, "version": VERSION, "game": "2048", "encoder": net.feature_name,
             "patterns": net.pattern_string, "size": int(net.size), "dtype": dtype,
             "config": config or {}, **(extra or {})}
+    fill = 0.0
+    if dtype == "sparse16":
+        fill = _fill_value(net.weights)
+        meta["fill"] = fill
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
     path = os.fspath(path)
     tmp = path + ".tmp"
     with open(tmp, "wb") as f:  # a file object keeps numpy from appending ".npz" to the name
         if dtype == "sparse16":
-            idx = np.flatnonzero(net.weights).astype(np.int64)
+            idx = np.flatnonzero(net.weights != np.float32(fill)).astype(np.int64)
             gaps = np.diff(idx, prepend=0).astype(np.uint32)
             np.savez_compressed(f, index_gaps=gaps, values=net.weights[idx].astype(np.float16), meta=blob)
         else:
             np.savez(f, weights=net.weights.astype(dtype, copy=False), meta=blob)
     os.replace(tmp, path)
+
+
+def _fill_value(weights: np.ndarray) -> float:
+    """The value most weights still hold (0, or an optimistic initial value): a sparse16 file stores
+    only the weights that differ from it. Found on an evenly spaced sample of 65,536 weights."""
+    sample = weights[:: max(1, weights.size // 65536)]
+    values, counts = np.unique(sample, return_counts=True)
+    return float(values[np.argmax(counts)]) if values.size else 0.0
 
 
 def read_meta(path: str) -> dict[str, Any]:
@@ -104,7 +117,10 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             idx = np.cumsum(gaps, dtype=np.int64)
             if idx.size and (idx[-1] >= net.size or (idx.size > 1 and np.any(gaps[1:] == 0))):
                 raise TdplayError(f"{path!r}: sparse weight indices lie outside the {net.size} weights")
-            w = np.zeros(net.size, np.float32)
+            fill = meta.get("fill", 0.0)            # files written before optimistic nets: 0
+            if not isinstance(fill, (int, float)) or not np.isfinite(fill):
+                raise TdplayError(f"{path!r}: bad fill value {fill!r}")
+            w = np.full(net.size, np.float32(fill), np.float32)
             w[idx] = values
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r}: weights unreadable, the file is truncated or corrupt ({type(e).__name__})") from None
