@@ -32,12 +32,16 @@ def weights(trainer):
 
 
 def test_resume_reproduces_the_uninterrupted_run(tmp_path):
-    straight = make(tmp_path / "a", 60)
+    ev = dict(eval_every=20, eval_games=4, eval_opponent="random")
+    straight = make(tmp_path / "a", 60, **ev)
     straight.run()
-    first = make(tmp_path / "b", 30)
+    first = make(tmp_path / "b", 30, **ev)
     first.run()
-    resumed = make(tmp_path / "b", 60)
+    resumed = make(tmp_path / "b", 60, **ev)
     resumed.run(resume=True)
+    # the evaluations fall on the same games, with the same results, as the uninterrupted run's
+    evals = [open(tmp_path / d / "eval.csv").read() for d in "ab"]
+    assert evals[0] == evals[1] and [r.split(",")[0] for r in evals[0].splitlines()[1:]] == ["20", "40", "60"]
     assert resumed.games_played == 60
     for a, b in zip(weights(straight), weights(resumed)):
         torch.testing.assert_close(a, b, rtol=0, atol=0)

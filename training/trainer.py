@@ -171,7 +171,7 @@ class SelfPlayTrainer:
             from tqdm import tqdm
             bar = tqdm(total=cfg.games, initial=min(self.games_played, cfg.games), unit="game",
                        dynamic_ncols=True, disable=None)
-        last_ck, last_eval = self.games_played, self.games_played
+        last_ck = self.games_played
         self._started = time.perf_counter()
         summary: dict[str, Any] = {}
         try:
@@ -192,10 +192,11 @@ class SelfPlayTrainer:
                     bar.update(n)
                     bar.set_postfix(gps=f"{row['games_per_s']:.1f}", ret=f"{row['mean_return']:.3g}",
                                     td=f"{row['td_error']:.4f}")
-                if cfg.eval_every and self.games_played - last_eval >= cfg.eval_every:
+                # evaluations fall on multiples of eval_every counted from the run's start, so a
+                # resumed run evaluates where the uninterrupted one does
+                if cfg.eval_every and self.games_played // cfg.eval_every > (self.games_played - n) // cfg.eval_every:
                     ev = self.evaluate()
                     self._log(self.eval_path, ev)
-                    last_eval = self.games_played
                     if bar is not None:
                         bar.write(f"eval at {self.games_played} games: {ev}")
                 if self.games_played - last_ck >= cfg.checkpoint_every or self.games_played >= cfg.games:
