@@ -9,12 +9,11 @@ import pathlib
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
-from processes import alive, children
+from processes import alive, start_in_background, stop_and_wait, wait_until
 
 from games.g2048 import board as B
 from games.g2048.learner import NTupleLearner, train_td0_kernel, train_td0_reference_kernel
@@ -133,11 +132,17 @@ def test_play_subprocess_piped():
 # ------------------------------------------------------------------------------------------------
 # scores tool and demo
 # ------------------------------------------------------------------------------------------------
-def test_scores_tool_resumes(tmp_path):
+def _tiny_model(tmp_path) -> pathlib.Path:
+    """A small net after 30 games, saved for the scores tool."""
     L = NTupleLearner(TINY, alpha=0.1)
     L.play_episodes(30, 1)
     model = tmp_path / "tiny.npz"
     L.save_model(str(model))
+    return model
+
+
+def test_scores_tool_resumes(tmp_path):
+    model = _tiny_model(tmp_path)
     out_file = tmp_path / "scores.jsonl"
     buf = io.StringIO()
     assert run_scores(str(model), 6, 1, seed=1, out=str(out_file), chunk=3, stdout=buf) == 0
@@ -167,27 +172,16 @@ def test_scores_tool_resumes(tmp_path):
 
 
 def test_scores_tool_stops_on_kill_with_its_workers_and_resumes(tmp_path):
-    L = NTupleLearner(TINY, alpha=0.1)
-    L.play_episodes(30, 1)
-    model = tmp_path / "tiny.npz"
-    L.save_model(str(model))
+    model = _tiny_model(tmp_path)
     out = tmp_path / "scores.jsonl"
     tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
     cmd = [tdplay, "bench", "2048", "--scores", str(model), "--ply", "2", "--chunk", "1", "--seed", "4",
            "--workers", "2", "--out", str(out)]
-    proc = subprocess.Popen(cmd + ["--games", "1000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
-    deadline = time.time() + 120
-    while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 4):
-        time.sleep(0.1)
-    workers = children(proc.pid)
+    proc = start_in_background(cmd + ["--games", "1000000"])
+    wait_until(lambda: out.exists() and len(out.read_text().splitlines()) >= 4, 120)
+    stdout, err, workers = stop_and_wait(proc, signal.SIGTERM)
     assert len(workers) >= 2
-    proc.send_signal(signal.SIGTERM)
-    stdout, err = proc.communicate(timeout=30)
     assert proc.returncode == 130 and "run the same command again to continue" in stdout and "Traceback" not in err
-    deadline = time.time() + 10
-    while time.time() < deadline and any(alive(w) for w in workers):
-        time.sleep(0.1)
     assert not any(alive(w) for w in workers)
     n = len(out.read_text().splitlines()) - 1
     done = subprocess.run(cmd + ["--games", str(n + 2)], capture_output=True, text=True, timeout=120)

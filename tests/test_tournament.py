@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from eval.stats import (SPRT, bootstrap_ratings, elo_from_score, fit_bradley_ter
                         llr_trinomial, score_from_elo, sprt_bounds)
 from eval.tournament import (RESULTS, Tournament, TournamentConfig, job_for, job_id_of, pairs_of, read_results,
                              summarise)
-from processes import alive, children
+from processes import alive, start_in_background, stop_and_wait, wait_until
 from toygames import ChanceNim, TicTacToe
 
 
@@ -170,20 +169,12 @@ def test_tdplay_arena_stops_on_kill_with_its_workers_and_resumes(tmp_path, sig):
     tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
     cmd = [tdplay, "arena", "checkers", "--agents", "random", "alphabeta:depth=2", "--workers", "2",
            "--out", str(out), "--bootstrap", "0", "--seed", "5"]
-    proc = subprocess.Popen(cmd + ["--games", "100000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    proc = start_in_background(cmd + ["--games", "100000"])
     path = out / RESULTS
-    deadline = time.time() + 120
-    while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 6):
-        time.sleep(0.1)
-    workers = children(proc.pid)
+    wait_until(lambda: path.exists() and len(path.read_text().splitlines()) >= 6, 120)
+    _, err, workers = stop_and_wait(proc, sig)
     assert len(workers) >= 2
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130 and "run the same command again to continue" in err and "Traceback" not in err
-    deadline = time.time() + 10
-    while time.time() < deadline and any(alive(w) for w in workers):
-        time.sleep(0.1)
     assert not any(alive(w) for w in workers)
     _, recs = read_results(str(path))
     n = len(recs)

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from engine.value import ModelFileError
+from processes import start_in_background, stop_and_wait, wait_until
 from toygames import TicTacToe
 from training.checkpoint import load_checkpoint, save_checkpoint
 from training.selfplay import TorchTDLearner
@@ -164,16 +165,11 @@ def test_tdplay_train_stops_on_kill_like_ctrl_c_even_in_the_background(tmp_path,
     resume message and an intact checkpoint."""
     out = tmp_path / "bg"
     tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
-    proc = subprocess.Popen([tdplay, "train", "backgammon", "--games", "10000000", "--out", str(out), "--chunk", "50",
-                             "--checkpoint-every", "50", "--eval-every", "0", "--no-tensorboard", "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    proc = start_in_background([tdplay, "train", "backgammon", "--games", "10000000", "--out", str(out), "--chunk",
+                                "50", "--checkpoint-every", "50", "--eval-every", "0", "--no-tensorboard",
+                                "--no-progress"])
     ck = out / "checkpoint.pt"
-    deadline = time.time() + 180
-    while time.time() < deadline and not ck.exists():
-        time.sleep(0.2)
-    assert ck.exists()
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    assert wait_until(ck.exists, 180, step=0.2)
+    _, err, _ = stop_and_wait(proc, sig, timeout=60)
     assert proc.returncode == 130 and "continue with --resume" in err and "Traceback" not in err
     assert load_checkpoint(str(ck))["games_played"] % 50 == 0
