@@ -282,9 +282,9 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
                 last = time.perf_counter()
                 sc = np.concatenate([r["scores"] for r in rows])
                 print(f"  {done}/{games} games, mean {sc.mean():,.0f}, {last - t_wall:.0f} s", file=f, flush=True)
-    except BaseException:                # interrupted: the chunks in flight are not waited for
+    except BaseException as e:           # interrupted or failed: the chunks in flight are not waited for
         interrupted = True
-        if out:
+        if out and isinstance(e, KeyboardInterrupt):
             print(f"\ninterrupted: {done} games are in {out}; run the same command again to continue", file=f)
         raise
     finally:
