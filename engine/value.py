@@ -180,12 +180,14 @@ def safe_torch_load(path: str) -> Any:
         raise ModelFileError(f"{path}: a folder, not a model or checkpoint file")
     if not os.path.isfile(path):
         raise ModelFileError(f"{path}: no such file")
-    if not zipfile.is_zipfile(path):
-        raise ModelFileError(f"{path}: unreadable or corrupt file (not a torch archive, or truncated)")
-    with zipfile.ZipFile(path) as z:
-        if not any(n.endswith("/data.pkl") for n in z.namelist()):
-            raise ModelFileError(f"{path}: not a torch model or checkpoint file (a zip archive without torch's "
-                                 "data.pkl; 2048 models are .npz files for ntuple: agents)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+    except zipfile.BadZipFile:
+        raise ModelFileError(f"{path}: unreadable or corrupt file (not a torch archive, or truncated)") from None
+    if not any(n.endswith("/data.pkl") for n in names):
+        raise ModelFileError(f"{path}: not a torch model or checkpoint file (a zip archive without torch's "
+                             "data.pkl; 2048 models are .npz files for ntuple: agents)")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # truncated zip, bad magic, disallowed pickle global ...
