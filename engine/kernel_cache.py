@@ -2,9 +2,11 @@
 
 Every ``@njit(cache=True)`` kernel of tdplay is compiled once and then loaded from disk. Numba's own
 cache checks only the file a kernel is written in, not the kernels it calls in other modules, so an
-edited callee could leave a stale compiled caller behind. Each version of the sources therefore gets
-a cache folder of its own, ``.numba_cache/<hash of engine, games, training and eval's .py files>`` in
-the repository root (or ``~/.cache/tdplay/numba/<hash>`` for an installed, read-only copy).
+edited callee could leave a stale compiled caller behind. Each version of the kernel sources therefore
+gets a cache folder of its own, ``.numba_cache/<hash>`` in the repository root (or
+``~/.cache/tdplay/numba/<hash>`` for an installed, read-only copy). The hash covers the files that
+define cached kernels and every project module they import, directly or not (a kernel may read a
+constant from one): editing a command, a report or the trainer's Python loop keeps the cache.
 
 ``configure()`` runs when ``engine`` is first imported, so the ``tdplay`` command, the tests and
 ``python -c "import games.backgammon ..."`` all use the same folder. It only sets
@@ -16,6 +18,7 @@ game can say how long the first compilation will take (``announce_compiles``).
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import os
@@ -45,6 +48,60 @@ def _files(root: str) -> list[str]:
     return out
 
 
+def _imported_modules(path: str, root: str, data: bytes) -> list[str]:
+    """The dotted names a source file imports at module level (relative ones resolved)."""
+    try:
+        tree = ast.parse(data, filename=path)
+    except SyntaxError:
+        return []
+    package = os.path.relpath(os.path.dirname(path), root).replace(os.sep, ".")
+    names: list[str] = []
+    # module-level imports only: a kernel can read a module's globals, not a function's locals
+    nodes = list(tree.body)
+    top: list[ast.stmt] = []
+    while nodes:
+        node = nodes.pop()
+        top.append(node)
+        if isinstance(node, (ast.If, ast.Try)):
+            nodes += node.body + node.orelse + getattr(node, "finalbody", [])
+            nodes += [s for h in getattr(node, "handlers", []) for s in h.body]
+    for node in top:
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                parts = parts[: len(parts) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            names.append(base)
+            names += [f"{base}.{alias.name}" for alias in node.names]
+    return names
+
+
+def _kernel_closure(root: str, contents: dict[str, bytes]) -> set[str]:
+    """The files defining cached kernels plus every project file they import, directly or not."""
+    by_module: dict[str, str] = {}
+    for path in contents:
+        rel = os.path.relpath(path, root)[: -len(".py")].replace(os.sep, ".")
+        by_module[rel[: -len(".__init__")] if rel.endswith(".__init__") else rel] = path
+    todo = [p for p, data in contents.items() if b"cache=True" in data]
+    seen: set[str] = set()
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        for name in _imported_modules(path, root, contents[path]):
+            parts = name.split(".")
+            # a module and the packages above it (their __init__ runs on import)
+            for i in range(1, len(parts) + 1):
+                target = by_module.get(".".join(parts[:i]))
+                if target is not None and target not in seen:
+                    todo.append(target)
+    return seen
+
+
 def _scan(root: str) -> tuple[str, dict[str, int]]:
     """(hash of the kernel sources under ``root``, cached-kernel count per source folder).
 
@@ -65,22 +122,24 @@ def _scan(root: str) -> tuple[str, dict[str, int]]:
         return _hashes[root]
     h = hashlib.blake2b(digest_size=8)
     kernels: dict[str, int] = {}
+    contents: dict[str, bytes] = {}
     for path in files:
         with open(path, "rb") as f:
-            data = f.read()
-        h.update(os.path.relpath(path, root).replace(os.sep, "/").encode() + b"\0")
-        h.update(data)
-        h.update(b"\0")
-        n = data.count(b"cache=True")
+            contents[path] = f.read()
+        n = contents[path].count(b"cache=True")
         if n:
             kernels[os.path.dirname(path)] = kernels.get(os.path.dirname(path), 0) + n
+    for path in sorted(_kernel_closure(root, contents)):
+        h.update(os.path.relpath(path, root).replace(os.sep, "/").encode() + b"\0")
+        h.update(contents[path])
+        h.update(b"\0")
     _hashes[root] = (h.hexdigest(), kernels)
     _write(memo_path, {"stamp": stamp.hexdigest(), "hash": h.hexdigest(), "kernels": kernels})
     return _hashes[root]
 
 
 def source_hash(root: str = ROOT) -> str:
-    """A hash of every .py file of the kernel sources (their relative paths and contents)."""
+    """A hash of the kernel files and the project modules they import (relative paths, contents)."""
     return _scan(root)[0]
 
 

@@ -124,7 +124,7 @@ def cmd_bench(argv: list[str]) -> int:
             return 0
         from games.backgammon import kernels as K
         from games.backgammon.learner import BackgammonTDLearner
-        from games.backgammon.rules import gnubg_board
+        from games.backgammon.game import gnubg_board
 
         g, states = _bench_positions(10 if args.quick else 60, 1)
         boards = np.stack([s.rows() for s in states])

@@ -66,7 +66,7 @@ def perft_cmd(argv: list[str]) -> int:
     a = p.parse_args(argv)
     if a.depth < 0 or a.depth > 30:
         raise TdplayError("perft: --depth must be between 0 and 30")
-    from games.checkers.bitboard import perft
+    from games.checkers.kernels import perft
 
     g, s = _game_and_state(a.fen)
     t0 = time.perf_counter()
@@ -115,7 +115,7 @@ def bench_cmd(argv: list[str]) -> int:
     p.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; this result is deterministic")
     a = p.parse_args(argv)
     from games.checkers import Checkers
-    from games.checkers.bitboard import perft
+    from games.checkers.kernels import perft
     from games.checkers.search import AlphaBeta, Net
 
     g = Checkers()

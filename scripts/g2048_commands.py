@@ -78,7 +78,7 @@ def _rate(n: float, seconds: float) -> str:
 def _td0_before_after(L, rounds: int, games: int, seed: int):
     """CPU-time moves/s of the optimised and the reference TD(0) kernels on copies of ``L``'s weights,
     alternated round by round so that a loaded machine hurts both alike; returns ((fast, ref), rounds)."""
-    from games.g2048.board import TABLES
+    from games.g2048.kernels import TABLES
     from games.g2048.learner import train_td0_kernel, train_td0_reference_kernel
     W = L.net.weights.copy()
     Lay = L.net.layout()
@@ -120,7 +120,7 @@ def cmd_bench(argv: list[str]) -> int:
         if args.scores:
             return run_scores(args.scores, args.games, args.ply, args.seed, args.out, args.chunk,
                               workers=args.workers)
-        from games.g2048 import board as B
+        from games.g2048 import kernels as B
         from games.g2048.learner import NTupleLearner
         from games.g2048.search import Expectimax
         q = args.quick
@@ -330,7 +330,7 @@ HELP = """keys: arrow keys or w/a/s/d (d is right), or type up/down/left/right, 
 
 def agent_values(agent, board: int) -> list[float]:
     """The agent's value of each direction (up, right, down, left; -inf if illegal)."""
-    from games.g2048 import board as B
+    from games.g2048 import kernels as B
     from games.g2048.agents import HeuristicAgent, heuristic_score
     if hasattr(agent, "search") and hasattr(agent.search, "scores"):
         return agent.search.scores(board)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from games.backgammon import Backgammon
-from games.backgammon.rules import rows_of
+from games.backgammon.game import rows_of
 
 G = Backgammon()
 
@@ -29,7 +29,7 @@ def random_game_states(rng, games: int):
 def pubeval_game_states(rng, games: int):
     """Decision states of pubeval-vs-pubeval games (realistic self-play positions)."""
     from eval.arena import play_game
-    from games.backgammon.referees import make_pubeval_agent
+    from games.backgammon.agents import make_pubeval_agent
 
     agent = make_pubeval_agent(G)
     out = []
@@ -72,7 +72,7 @@ def gnubg_result_boards(state):
     """Resulting positions of gnubg_nn.moves as our 50-byte boards (empty set = no legal play)."""
     import gnubg_nn
 
-    from games.backgammon.rules import gnubg_board
+    from games.backgammon.game import gnubg_board
 
     m = state.turn
     keys = gnubg_nn.moves(gnubg_board(state), state.dice[0], state.dice[1])

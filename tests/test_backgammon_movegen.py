@@ -38,7 +38,7 @@ def test_kernel_matches_reference():
 
 
 def test_steps_lead_to_the_board():
-    from games.backgammon.rules import apply_steps
+    from games.backgammon.game import apply_steps
 
     rng = np.random.default_rng(5)
     for s in random_game_states(rng, 3):

@@ -259,7 +259,7 @@ def test_training_smoke_deterministic(tmp_path):
 def test_referees_return_legal_moves(spec):
     pytest.importorskip("gnubg_nn")
     from engine.registry import parse_spec
-    from games.backgammon.referees import make_gnubg_agent, make_pubeval_agent
+    from games.backgammon.agents import make_gnubg_agent, make_pubeval_agent
 
     kind, params = parse_spec(spec)
     agent = (make_pubeval_agent if kind == "pubeval" else make_gnubg_agent)(G, **params)
@@ -272,7 +272,7 @@ def test_referees_return_legal_moves(spec):
 
 def test_referee_bad_params():
     from engine.game import TdplayError
-    from games.backgammon.referees import make_gnubg_agent
+    from games.backgammon.agents import make_gnubg_agent
 
     with pytest.raises(TdplayError, match="ply"):
         make_gnubg_agent(G, ply="5")

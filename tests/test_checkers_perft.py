@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from games.checkers import Checkers, reference
-from games.checkers.bitboard import perft
+from games.checkers.kernels import perft
 
 G = Checkers()
 DATA = Path(__file__).parent / "data" / "checkers" / "perft.txt"

@@ -9,7 +9,7 @@ import pytest
 from engine.encoding import Encoder
 from engine.game import TdplayError, play_random_game
 from games.checkers import Checkers, reference
-from games.checkers.bitboard import reverse32
+from games.checkers.kernels import reverse32
 from games.checkers.encoding import Checkers32V1
 from games.checkers.search import MATE, AlphaBeta, Net, evaluate_material, zobrist
 

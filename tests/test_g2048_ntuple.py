@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine.game import TdplayError
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner, make_learner
 from games.g2048.model import load_model, save_model
 from games.g2048.ntuple import PRESETS, NTupleNet, board_symmetries, feature_name, parse_patterns

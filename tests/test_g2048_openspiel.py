@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.game import G2048
 
 pyspiel = pytest.importorskip("pyspiel")

@@ -15,7 +15,7 @@ import pytest
 
 from processes import alive, start_in_background, stop_and_wait, wait_until
 
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner, train_td0_kernel, train_td0_reference_kernel
 from games.g2048.ntuple import NTupleNet
 from scripts.g2048_commands import COMMANDS, G2048Terminal, demo, run_scores

@@ -7,7 +7,7 @@ import pytest
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.game import G2048
 from games.g2048.learner import NTupleLearner, make_learner
 from games.g2048.ntuple import NTupleNet, parse_patterns

@@ -6,7 +6,7 @@ import pytest
 
 from engine.game import CHANCE, TERMINAL, IllegalMoveError, InvalidPositionError, TdplayError, play_random_game
 from engine.registry import load_game
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048 import reference as R
 from games.g2048.game import G2048, G2048State
 

@@ -6,7 +6,7 @@ import pytest
 
 from engine.game import TERMINAL, IllegalMoveError, TdplayError
 from engine.registry import load_agent, load_game
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner
 from games.g2048.ntuple import NTupleNet
 from games.g2048.search import Expectimax

@@ -65,7 +65,7 @@ def copy_sources(dst):
     (dst / "pyproject.toml").write_text("")
 
 
-def test_the_folder_changes_when_any_source_file_changes(tmp_path):
+def test_the_folder_changes_when_a_kernel_source_changes_and_only_then(tmp_path):
     copy_sources(tmp_path)
     root = str(tmp_path)
     h0 = kernel_cache.source_hash(root)
@@ -80,7 +80,14 @@ def test_the_folder_changes_when_any_source_file_changes(tmp_path):
     # the stat memo: a later process finds the same hash, and a changed file is hashed again
     kernel_cache._hashes.pop(root)
     assert kernel_cache.source_hash(root) == h1
+    # a module no kernel file imports (a report, the trainer's loop): the compiled kernels stay
     (tmp_path / "eval" / "stats.py").write_text("x = 1\n")
+    (tmp_path / "training" / "trainer.py").write_text("y = 2\n")
+    kernel_cache._hashes.pop(root)
+    assert kernel_cache.source_hash(root) == h1
+    # a module a kernel file imports at module level (a kernel may read its constants) counts
+    engine_game = tmp_path / "engine" / "game.py"
+    engine_game.write_text(engine_game.read_text() + "\nCONSTANT = 3\n")
     kernel_cache._hashes.pop(root)
     assert kernel_cache.source_hash(root) not in (h0, h1)
 

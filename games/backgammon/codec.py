@@ -22,7 +22,7 @@ import numpy as np
 from engine.adapters.codec import CodecBase
 from engine.game import IllegalMoveError
 
-from .rules import Backgammon, Move, State
+from .game import Backgammon, Move, State
 
 PASS_DIG = 25
 BAR_DIG = 24

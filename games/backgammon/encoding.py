@@ -15,7 +15,7 @@ import numpy as np
 from engine.game import Outcome
 
 from . import kernels as K
-from .rules import OPENING, State
+from .game import OPENING, State
 
 HEADS = ("win", "win_gammon", "win_backgammon", "lose_gammon", "lose_backgammon")
 

@@ -30,7 +30,7 @@ from training.learner import EpisodeStats
 from . import kernels as K
 from .encoding import HEADS, Tesauro198
 from .model import load_model, save_model
-from .rules import INITIAL_BOARD, Backgammon
+from .game import INITIAL_BOARD, Backgammon
 
 
 class BackgammonTDLearner:

@@ -26,7 +26,7 @@ from engine.game import TdplayError
 from engine.search import SearchResult
 
 from . import kernels as K
-from .rules import ROLLS
+from .game import ROLLS
 
 _ROLL_D1 = np.array([r[0][0] for r in ROLLS], np.int64)
 _ROLL_D2 = np.array([r[0][1] for r in ROLLS], np.int64)
@@ -376,7 +376,7 @@ class BackgammonSearch:
             raise TdplayError("the fast backgammon search needs a 198-H-5 sigmoid net")
         if int(ply) not in (1, 2, 3):
             raise TdplayError(f"backgammon search: ply must be 1, 2 or 3, not {ply}")
-        from .rules import Backgammon
+        from .game import Backgammon
         self.W1, self.b1, self.W2, self.b2 = ws
         self.W1T = np.ascontiguousarray(self.W1.T)
         self.ply = int(ply)

@@ -2,7 +2,7 @@
 
 ``action = 4 * source + direction`` (128 ids): ``source`` is the 0-based square (square 1 = 0) the
 piece stands on before this hop and ``direction`` is 0 = down-left, 1 = down-right, 2 = up-left,
-3 = up-right ("down" = towards square 32, see ``games.checkers.bitboard``). Captures are
+3 = up-right ("down" = towards square 32, see ``games.checkers.kernels``). Captures are
 compulsory, so from one square in one direction only a step or only a jump can be legal: the id
 never needs to say which. A jump chain is one action per jump by the same player; every capture
 path is accepted (paths that take the same pieces to the same square play the same move).
@@ -12,7 +12,7 @@ from __future__ import annotations
 from engine.adapters.codec import CodecBase
 from engine.game import IllegalMoveError
 
-from . import bitboard as bb
+from . import kernels as bitboard as bb
 from .game import Checkers, CheckersState, Move
 
 NUM_ACTIONS = 128

@@ -19,7 +19,7 @@ Rules (WCDF, the default ``Checkers()``; ``rules="wcdf"``):
   distinct afterstate: capture paths that take the same pieces and end on the same square are the
   same move, represented by the lexicographically smallest path; ``parse_move`` accepts any of the
   paths (and short forms such as ``9x27``) and returns that canonical move. Perft (see
-  ``games.checkers.bitboard.perft``) counts every path by default, as OEIS A133046 does, and
+  ``games.checkers.kernels.perft``) counts every path by default, as OEIS A133046 does, and
   ``unique=True`` counts afterstates.
 
 Variant ``Checkers(rules="openspiel")`` matches OpenSpiel's ``checkers`` (v1.5/1.6 source): the game
@@ -41,7 +41,7 @@ from typing import Sequence
 import numpy as np
 
 from engine.game import (TERMINAL, GameBase, IllegalMoveError, InvalidPositionError, Outcome, TdplayError)
-from games.checkers import bitboard as bb
+from games.checkers import kernels as bb
 
 BLACK, WHITE = 0, 1
 INITIAL_B = 0x00000FFF

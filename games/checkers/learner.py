@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.checkers.bitboard import CAP, gen_moves
+from games.checkers.kernels import CAP, gen_moves
 from games.checkers.search import (BACK_B, BACK_W, CENTRE, MATE, MAXPLY, NET_SCALE, NFEAT, Net, encode_into,
                                    net_forward, search_kernel, zobrist)
 from training.learner import EpisodeStats

@@ -30,8 +30,8 @@ import numpy as np
 from numba import njit, objmode
 
 from engine.game import caused_by_interrupt
-from games.checkers import bitboard as bb
-from games.checkers.bitboard import CAP, FULL, gen_moves, has_capture, popcount, reverse32
+from games.checkers import kernels as bb
+from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
 
 MATE = 30000
 INF = 32000

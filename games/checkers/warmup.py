@@ -13,7 +13,7 @@ from engine.game import play_random_game
 
 def warmup(game) -> None:
     from games.checkers.agents import NetSearch
-    from games.checkers.bitboard import perft
+    from games.checkers.kernels import perft
     from games.checkers.learner import CheckersTDLearner
     from games.checkers.search import AlphaBeta, Net
 

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from games.g2048._prefetch import prefetch
-from games.g2048.board import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose
+from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose
 
 
 # 4x6patt: 012345 456789 012456 45689a

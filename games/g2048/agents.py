@@ -15,7 +15,7 @@ import numpy as np
 
 from engine.game import IllegalMoveError, TdplayError
 from engine.registry import Params
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.game import G2048State
 from games.g2048.model import load_model
 from games.g2048.ntuple import NTupleNet

@@ -2,7 +2,7 @@
 
 States
     ``G2048State(board, score, chance)`` — an immutable NamedTuple. ``board`` is the 64-bit board
-    (see ``games.g2048.board`` for the layout and the cap rule), ``score`` the sum of all move rewards
+    (see ``games.g2048.kernels`` for the layout and the cap rule), ``score`` the sum of all move rewards
     so far, and ``chance`` is True for an *afterstate* (a tile is about to spawn) and False for a
     decision node. ``key(s)`` is ``(board, chance)``: the score does not change the future, so
     positions reached with different scores are transpositions.
@@ -35,7 +35,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from engine.game import CHANCE, TERMINAL, GameBase, IllegalMoveError, InvalidPositionError, Outcome, TdplayError
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 
 
 class G2048State(NamedTuple):

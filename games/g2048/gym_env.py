@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from games.g2048 import board as B
+from games.g2048 import kernels as B
 from games.g2048.game import G2048, G2048State
 
 ENV_ID = "tdplay/2048-v0"

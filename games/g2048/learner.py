@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.board import TABLES, _rows, max_exp, move, new_board, spawn, transpose
+from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, transpose
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
 from games.g2048.ntuple import NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at

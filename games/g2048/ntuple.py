@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.board import mirror_cols, mirror_rows, transpose
+from games.g2048.kernels import mirror_cols, mirror_rows, transpose
 
 PRESETS = {
     "4x6patt": "012345 456789 012456 45689a",
@@ -211,7 +211,7 @@ def generate_preset_kernels() -> str:
            'td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC."""',
            "import numpy as np", "from numba import njit", "",
            "from games.g2048._prefetch import prefetch",
-           "from games.g2048.board import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose", ""]
+           "from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose", ""]
     syms = ["b", "h", "v", "hv", "tb", "th", "tv", "thv"]
     prologue = ["    h = mirror_cols(b)", "    v = mirror_rows(b)", "    hv = mirror_rows(h)",
                 "    tb = transpose(b)", "    th = transpose(h)", "    tv = transpose(v)", "    thv = transpose(hv)"]

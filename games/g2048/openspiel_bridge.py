@@ -15,7 +15,7 @@ class G2048Bridge(NativeBridge):
         self.game = G2048()
 
     def board_key(self, st):
-        from games.g2048 import board as B
+        from games.g2048 import kernels as B
         vals = [int(v) for v in st.observation_tensor(0)]
         return B.from_cells(v.bit_length() - 1 if v else 0 for v in vals)
 

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.board import P_TWO, TABLES, max_exp, move, new_board, spawn
+from games.g2048.kernels import P_TWO, TABLES, max_exp, move, new_board, spawn
 from games.g2048.ntuple import NTupleNet, nt_value
 
 _GOLD = np.uint64(0x9E3779B97F4A7C15)

@@ -13,7 +13,7 @@ from engine.game import play_random_game
 
 
 def warmup(game) -> None:
-    from games.g2048 import board as B
+    from games.g2048 import kernels as B
     from games.g2048.agents import HeuristicAgent, NTupleAgent
     from games.g2048.learner import NTupleLearner, train_td0_reference_kernel
     from games.g2048.search import Expectimax

@@ -13,7 +13,7 @@ import numpy as np
 from engine.game import TdplayError
 from engine.registry import Params
 
-from .rules import Backgammon, apply_steps, gnubg_board
+from .game import Backgammon, apply_steps, gnubg_board
 
 
 def _gnubg():
