@@ -1,7 +1,7 @@
-"""The arena's game loop and its statistics: ``play_game`` plays one game between ready agents (every
-match, tournament, evaluation and terminal session goes through it), ``mean_ci`` and
-``wilson_interval`` give the confidence intervals, and ``read_log`` / ``resume_log`` read the resumable
-JSONL logs; ``native_match`` plays a tdplay agent against OpenSpiel's MCTS in OpenSpiel's own game.
+"""The arena's game loop and its logs: ``play_game`` plays one game between ready agents (every
+match, tournament, evaluation and terminal session goes through it), and ``read_log`` / ``resume_log``
+read the resumable JSONL logs (the confidence intervals ``mean_ci`` and ``wilson_interval`` live in
+``eval.stats``); ``native_match`` plays a tdplay agent against OpenSpiel's MCTS in OpenSpiel's own game.
 Matches themselves (seats, paired chance, openings, records, resume, workers) are scheduled by
 ``eval.tournament.Tournament``.
 
@@ -21,6 +21,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from engine.game import CHANCE, TERMINAL, Game, IllegalMoveError, TdplayError, caused_by_interrupt
+from eval.stats import mean_ci, wilson_interval  # noqa: F401  (here for older imports)
 
 
 @dataclass
@@ -87,27 +88,6 @@ def play_game(game: Game, agents: Sequence[Any], chance_rng: np.random.Generator
         out.decisions += 1
     out.state = s
     return out
-
-
-def wilson_interval(successes: float, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval for a proportion (draws may count half)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    den = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def mean_ci(x: Sequence[float], z: float = 1.96) -> tuple[float, float]:
-    """Mean and the half-width of its normal-approximation confidence interval."""
-    a = np.asarray(x, dtype=np.float64)
-    if a.size == 0:
-        return (float("nan"), float("nan"))
-    if a.size == 1:
-        return (float(a[0]), float("inf"))
-    return (float(a.mean()), float(z * a.std(ddof=1) / math.sqrt(a.size)))
 
 
 def read_log(path: str, what: str, repair: bool = False) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:

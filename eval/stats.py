@@ -1,4 +1,5 @@
-"""Tournament statistics: Elo, Bradley–Terry ratings with bootstrap intervals, and the SPRT.
+"""Tournament statistics: confidence intervals, Elo, Bradley–Terry ratings with bootstrap intervals,
+and the SPRT.
 
 Conventions
 -----------
@@ -32,6 +33,29 @@ def elo_from_score(s: float) -> float:
     if s >= 1.0:
         return math.inf
     return -400.0 * math.log10(1.0 / s - 1.0)
+
+
+# --- confidence intervals ---------------------------------------------------------------------------
+
+def wilson_interval(successes: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval for a proportion (draws may count half)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mean_ci(x: Sequence[float], z: float = 1.96) -> tuple[float, float]:
+    """Mean and the half-width of its normal-approximation confidence interval."""
+    a = np.asarray(x, dtype=np.float64)
+    if a.size == 0:
+        return (float("nan"), float("nan"))
+    if a.size == 1:
+        return (float(a[0]), float("inf"))
+    return (float(a.mean()), float(z * a.std(ddof=1) / math.sqrt(a.size)))
 
 
 # --- Bradley–Terry ---------------------------------------------------------------------------------

@@ -70,7 +70,8 @@ def run_arena(game_name: str, specs: list[str], games: int | None, out: str | No
               bootstrap: int = 200, quiet: bool = False) -> int:
     from engine.registry import load_agent, load_game
     from eval.report import text_tables, write_report
-    from eval.tournament import RESULTS, Tournament, TournamentConfig, bench as run_bench, read_results
+    from eval.bench import bench as run_bench
+    from eval.tournament import RESULTS, Tournament, TournamentConfig, read_results
     game = load_game(game_name)
     entries = list(specs) + ([vs] if vs else [])
     if len(entries) < game.num_players:   # (a one-player game may score a single agent)
