@@ -1,38 +1,31 @@
-"""TD(λ) learners.
+"""TD(λ) learners, built on the rules of ``training.td_core`` and the schedules of ``training.schedules``.
 
 - ``EligibilityTraceTD``: online TD(λ) with accumulating eligibility traces on any differentiable torch
   value function with K outputs (Tesauro's rule; one trace per output):
       e_k <- γλ e_k + ∇y_k(x_t)          δ_k = r_{t+1} + γ y_k(x_{t+1}) - y_k(x_t)
       w   <- w + α Σ_k δ_k e_k
   applied after every step; at the end of an episode y(x_{t+1}) is replaced by the outcome's head
-  targets (so with γ = 1 the only reward is the final result).
-- ``tabular_td_lambda``: the same rule for a table of values as a numba kernel, used by the
-  19-state random walk experiment (and tested equal to ``EligibilityTraceTD`` on one-hot features).
-- ``LambdaReturnTD``: the truncated forward-view λ-return (TDL2048) for table-based values (a value is
-  the sum of the weights a state activates, as in n-tuple networks), α split over the active weights;
-  ``lambda_returns`` is its plain definition, the reference it is tested against. 2048's numba
-  learner (games/g2048/learner.py) is the fast twin of this rule on its own n-tuple tables.
+  targets (so with γ = 1 the only reward is the final result). Torch's own arithmetic on parameter
+  tensors; tested equal to ``td_core.online_td_lambda_step`` and to ``tabular_td_lambda``.
+- ``tabular_td_lambda``: the same rule for a table of values (one-hot features), a numba kernel calling
+  ``td_core.online_td_lambda_step`` (accumulating or replacing traces), used by the 19-state random walk
+  experiment.
+- ``LambdaReturnTD``: the truncated forward-view λ-return (TDL2048) for sparse linear values (a value is
+  the sum of the weights a state activates, as in n-tuple networks), α split over the active weights
+  (``schedules.per_feature``), through ``td_core.lambda_return`` and ``td_core.sparse_td_step``;
+  ``lambda_returns`` is the plain definition (a weighted sum of n-step returns) it is tested against.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numba import njit
 
+from training.schedules import Schedule, per_feature
+from training.td_core import lambda_return, online_td_lambda_step, sparse_td_step, sparse_value
 
-@dataclass
-class Schedule:
-    """Step size α_t = alpha * decay^(t / every), floored at ``minimum`` (t = episodes seen)."""
-
-    alpha: float = 0.1
-    decay: float = 1.0
-    every: int = 1
-    minimum: float = 0.0
-
-    def at(self, episode: int) -> float:
-        return max(self.minimum, self.alpha * self.decay ** (episode / max(1, self.every)))
+__all__ = ["EligibilityTraceTD", "LambdaReturnTD", "Schedule", "lambda_returns", "tabular_td_lambda"]
 
 
 class EligibilityTraceTD:
@@ -115,25 +108,28 @@ class EligibilityTraceTD:
 
 
 @njit(cache=True)
-def tabular_td_lambda(values, episodes, lengths, rewards, alpha, lam, gamma):
-    """Online tabular TD(λ), accumulating traces, over pre-sampled episodes.
+def tabular_td_lambda(values, episodes, lengths, rewards, alpha, lam, gamma, replacing=False):
+    """Online tabular TD(λ) over pre-sampled episodes (accumulating traces, or replacing ones).
 
     ``episodes[i, :lengths[i]+1]`` are the visited state indices of episode i (the last one terminal,
     whose value is taken as 0); ``rewards[i, t]`` is the reward of step t. ``values`` is updated in
-    place; returns the values after each episode, shape (n_episodes, n_states)."""
+    place; returns the values after each episode, shape (n_episodes, n_states). A table is a linear
+    value on one-hot features, so each step is ``td_core.online_td_lambda_step`` with a one-hot gradient."""
     n_ep = episodes.shape[0]
     n = values.shape[0]
     history = np.empty((n_ep, n))
-    trace = np.zeros(n)
+    traces = np.zeros((1, n))
+    onehot = np.zeros((1, n))
+    delta = np.zeros(1)
     for i in range(n_ep):
-        trace[:] = 0.0
+        traces[:] = 0.0
         for t in range(lengths[i]):
             s, s2 = episodes[i, t], episodes[i, t + 1]
             v2 = 0.0 if t + 1 == lengths[i] else values[s2]
-            delta = rewards[i, t] + gamma * v2 - values[s]
-            trace *= gamma * lam
-            trace[s] += 1.0
-            values += alpha * delta * trace
+            delta[0] = rewards[i, t] + gamma * v2 - values[s]
+            onehot[0, s] = 1.0
+            online_td_lambda_step(values, traces, onehot, delta, alpha, gamma * lam, replacing)
+            onehot[0, s] = 0.0
         history[i] = values
     return history
 
@@ -166,7 +162,7 @@ class LambdaReturnTD:
     ``observe(idx, reward)`` is called with the active weight indices of each new afterstate and the
     reward collected on the move into it. Values are recorded when a state is observed; once ``horizon``
     later states are known, the oldest state is moved toward its λ-return over that window,
-    ``w[idx] += α / len(idx) · (G^λ − V(idx))``; ``finish()`` flushes the rest with a terminal value of 0.
+    ``w[idx] += α / len(idx) · (G^λ − V(idx))`` (each listing of a weight counts); ``finish()`` flushes the rest with a terminal value of 0.
     With λ = 0 and horizon 1 this is afterstate TD(0) (Szubert & Jaśkowski 2014)."""
 
     def __init__(self, weights: np.ndarray, alpha: float = 0.1, lam: float = 0.5, horizon: int = 5,
@@ -178,7 +174,7 @@ class LambdaReturnTD:
         self._rewards: list[float] = []                     # reward on the move into window[i + 1]
 
     def value(self, idx: np.ndarray) -> float:
-        return float(self.w[idx].sum())
+        return float(sparse_value(self.w, idx, 0, len(idx)))
 
     def observe(self, idx: np.ndarray, reward: float = 0.0) -> None:
         idx = np.asarray(idx, dtype=np.int64)
@@ -199,8 +195,10 @@ class LambdaReturnTD:
     def _update_oldest(self, terminal: bool) -> None:
         n = len(self._window)
         steps = n if terminal else n - 1            # rewards known after the oldest state
-        values = [0.0] + [v for _, v in self._window[1:n]] + ([0.0] if terminal else [])
-        target = float(lambda_returns(np.array(self._rewards[:steps]), np.array(values), self.lam, self.gamma)[0])
+        values = [v for _, v in self._window[1:n]] + ([0.0] if terminal else [])
+        tail = 0.0 if terminal else values[-1]
+        target = lambda_return(np.array(self._rewards[:steps], np.float64), np.array(values, np.float64),
+                               self.lam, tail, self.gamma)
         idx, _ = self._window.pop(0)
         self._rewards.pop(0)
-        self.w[idx] += self.alpha / len(idx) * (target - self.value(idx))
+        sparse_td_step(self.w, idx, 0, len(idx), target, per_feature(self.alpha, len(idx)))
