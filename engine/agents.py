@@ -6,6 +6,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from engine.game import Game, State
+from engine.params import typed_params
 
 
 @runtime_checkable
@@ -123,16 +124,16 @@ class HumanAgent:
         return "engine's top moves (value for the side to move):\n" + "\n".join(rows)
 
 
-def make_random_agent(game: Game, **params: str) -> RandomAgent:
-    from engine.registry import Params
-    Params("random", params).done()
+@typed_params("agent random")
+def make_random_agent(game: Game) -> RandomAgent:
     return RandomAgent()
 
 
-def make_human_agent(game: Game, hint: str | None = None, **params: str) -> HumanAgent:
-    """``human`` or ``human:hint=SPEC`` (the agent whose top moves ``hint`` shows)."""
-    from engine.registry import Params, load_agent
-    Params("human", params).done()
+@typed_params("agent human")
+def make_human_agent(game: Game, hint: str | None = None) -> HumanAgent:
+    """``human`` or ``human:hint=SPEC`` (the agent whose top moves ``hint`` shows; a hint spec with more
+    than one parameter is bracketed: ``human:hint=[td:model=PATH,ply=2]``)."""
+    from engine.registry import load_agent
     return HumanAgent(game, load_agent(game, hint) if hint else None)
 
 
@@ -161,15 +162,13 @@ def build_search(game: Game, evaluate, ply: int, time_s: float | None = None,
     return AlphaBeta(game, evaluate, Limits(depth=ply, time=time_s))
 
 
-def make_td_agent(game: Game, model: str | None = None, ply: str = "1", **params: str) -> SearchAgent:
-    """``td:model=PATH,ply=N[,time=S,keep=K]``: a trained torch value net (run by its numba twin) + search."""
+@typed_params("agent td")
+def make_td_agent(game: Game, model: str | None = None, ply: int = 1, time: float | None = None, keep: int = 8,
+                  margin: float | None = None) -> SearchAgent:
+    """``td:model=PATH,ply=N[,time=S,keep=K,margin=M]``: a trained torch value net (run by its numba twin) + search."""
     from engine.game import TdplayError
-    from engine.registry import Params
     from engine.value import load_numba_model, make_evaluator
-    p = Params("td", {"ply": ply, **params})
-    ply_n, time_s, keep = p.int("ply", 1), p.float("time"), p.int("keep", 8)
-    margin = p.float("margin")
-    p.done()
+    ply_n, time_s = ply, time
     if model is None:
         model = getattr(game, "default_model", None)
         if model is None:

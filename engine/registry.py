@@ -5,7 +5,8 @@ plugins may also call ``register_game`` / ``register_agent`` directly.
 
 Agent specs are ``kind[:key=value,key=value,...]``, e.g. ``td:model=models/backgammon/model.pt,ply=2``;
 a spec may end in ``#LABEL`` (``random#2``), which names that entry of a match and is otherwise ignored,
-so an agent can play itself.
+so an agent can play itself. Games take the same language (``checkers:rules=openspiel``, ``game_spec``).
+Parsing and typing are ``engine.params``: a factory's signature declares what a spec may set and as what.
 
 ``tdplay.environments`` entry points are loaded like games but are not listed as games: the 19-state
 random walk is the environment of a textbook experiment, with no decisions to play.
@@ -18,6 +19,10 @@ from importlib.metadata import entry_points
 from typing import Any, Callable
 
 from engine.game import Game, TdplayError
+from engine.params import Spec, bind, coerce, expected, parse_spec
+
+__all__ = ["Params", "Spec", "agent_kinds", "environment_names", "game_names", "game_spec", "load_agent",
+           "load_game", "parse_spec", "register_agent", "register_game", "strip_label"]
 
 _GAMES: dict[str, Callable[..., Game]] = {}
 _AGENTS: dict[str, Callable[..., Any]] = {}
@@ -57,7 +62,8 @@ def register_game(name: str, factory: Callable[..., Game]) -> None:
 
 
 def register_agent(kind: str, factory: Callable[..., Any]) -> None:
-    """``factory(game, **params) -> Agent``; params arrive as strings from the spec."""
+    """``factory(game, **params) -> Agent``; params are typed by the factory's signature (``engine.params``):
+    a parameter annotated ``int`` arrives as an int; under ``**params`` the spec's strings arrive as they are."""
     _AGENTS[kind] = factory
 
 
@@ -78,33 +84,31 @@ def agent_kinds() -> list[str]:
     return sorted(set(_AGENTS) | set(_AGENT_PATHS))
 
 
-def load_game(name: str, **params: Any) -> Game:
-    """Build a registered game, like ``pyspiel.load_game``: ``load_game("checkers", rules="openspiel")``."""
+def _game_factory(name: str) -> Callable[..., Game]:
     _load_entry_points()
     if name not in _GAMES:
         if name not in _GAME_PATHS:
             raise TdplayError(f"unknown game {name!r}; known games: {', '.join(game_names())}")
         _GAMES[name] = _resolve(_GAME_PATHS[name])
+    return _GAMES[name]
+
+
+def load_game(name: str, **params: Any) -> Game:
+    """Build a registered game, like ``pyspiel.load_game``: ``load_game("checkers", rules="openspiel")``;
+    parameters are typed by the game's constructor, and an unknown one is refused in one line."""
+    factory = _game_factory(name)
+    typed = bind(factory, params, f"game {name}")
     try:
-        return _GAMES[name](**params)
+        return factory(**typed)
     except TypeError as e:
         raise TdplayError(f"bad parameters for game {name!r}: {e}") from None
 
 
-def parse_spec(spec: str) -> tuple[str, dict[str, str]]:
-    """Split ``kind:key=value,...`` into the kind and a dict of string parameters."""
-    kind, _, rest = spec.strip().partition(":")
-    kind = kind.strip()
-    if not kind:
-        raise TdplayError(f"empty agent spec {spec!r}")
-    params: dict[str, str] = {}
-    if rest.strip():
-        for item in rest.split(","):
-            key, eq, value = item.partition("=")
-            if not eq or not key.strip():
-                raise TdplayError(f"bad agent spec {spec!r}: expected key=value, got {item!r}")
-            params[key.strip()] = value.strip()
-    return kind, params
+def game_spec(text: str) -> tuple[str, dict[str, Any]]:
+    """``checkers:rules=openspiel`` -> ("checkers", {"rules": "openspiel"}), typed by the game's constructor
+    (one line for an unknown game or parameter); ``load_game(name, **params)`` builds it."""
+    name, params = parse_spec(text, "game")
+    return name, bind(_game_factory(name), params, f"game {name}")
 
 
 _LABEL = re.compile(r"#[A-Za-z0-9_-]+$")
@@ -131,36 +135,42 @@ def load_agent(game: Game, spec: str) -> Any:
                               else spec)
     if kind not in _AGENTS:
         raise TdplayError(f"unknown agent {kind!r}; known agents: {', '.join(agent_kinds())}")
-    agent = _AGENTS[kind](game, **params)
+    agent = _AGENTS[kind](game, **bind(_AGENTS[kind], params, f"agent {kind}"))
     agent.spec = labelled
     return agent
 
 
 class Params:
-    """Typed access to a spec's string parameters with clear errors; ``done()`` rejects unknown keys."""
+    """Typed reads of a spec's parameters inside a factory that takes ``**params`` (prefer declaring them in
+    the signature, which ``engine.params`` reads); the same conversions and messages; ``done()`` rejects
+    unknown keys."""
 
-    def __init__(self, kind: str, params: dict[str, str]):
+    def __init__(self, kind: str, params: dict[str, Any]):
         self.kind, self._p, self._used = kind, dict(params), set()
 
-    def _get(self, key: str, default: Any, conv: Callable[[str], Any], what: str) -> Any:
+    def _get(self, key: str, default: Any, tp: type) -> Any:
         self._used.add(key)
         if key not in self._p:
             return default
         try:
-            return conv(self._p[key])
-        except ValueError:
-            raise TdplayError(f"agent {self.kind}: {key}={self._p[key]!r} is not {what}") from None
+            return coerce(self._p[key], tp)
+        except (ValueError, TypeError):
+            raise TdplayError(f"agent {self.kind}: {key}={self._p[key]!r} is not {expected(tp)}") from None
 
     def int(self, key: str, default: Any = None) -> Any:
-        return self._get(key, default, int, "an integer")
+        return self._get(key, default, int)
 
     def float(self, key: str, default: Any = None) -> Any:
-        return self._get(key, default, float, "a number")
+        return self._get(key, default, float)
+
+    def bool(self, key: str, default: Any = None) -> Any:
+        return self._get(key, default, bool)
 
     def str(self, key: str, default: Any = None) -> Any:
-        return self._get(key, default, str, "a string")
+        return self._get(key, default, str)
 
     def done(self) -> None:
         unknown = sorted(set(self._p) - self._used)
         if unknown:
-            raise TdplayError(f"agent {self.kind}: unknown parameter(s) {', '.join(unknown)}")
+            raise TdplayError(f"agent {self.kind}: unknown parameter(s) {', '.join(unknown)}; "
+                              f"known parameters: {', '.join(sorted(self._used)) or 'none'}")

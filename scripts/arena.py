@@ -67,12 +67,13 @@ def export_games(game, header: dict, records: Sequence[dict], out: str) -> list[
 def run_arena(game_name: str, specs: list[str], games: int | None, out: str | None, seed: int, *,
               vs: str | None = None, workers: int = 1, backend: str = "local", ray_address: str | None = None,
               sprt: str | None = None, openings: str | None = None, bench: bool = False,
-              bootstrap: int = 200, quiet: bool = False) -> int:
+              bootstrap: int = 200, quiet: bool = False, game_params: dict | None = None) -> int:
     from engine.registry import load_agent, load_game
     from eval.report import text_tables, write_report
     from eval.bench import bench as run_bench
     from eval.tournament import RESULTS, Tournament, TournamentConfig, read_results
-    game = load_game(game_name)
+    game_params = dict(game_params or {})
+    game = load_game(game_name, **game_params)
     entries = list(specs) + ([vs] if vs else [])
     if len(entries) < game.num_players:   # (a one-player game may score a single agent)
         raise TdplayError(f"{game_name} is a two-player game: give at least two agents "
@@ -83,7 +84,7 @@ def run_arena(game_name: str, specs: list[str], games: int | None, out: str | No
         load_agent(game, spec)
     if bench:
         r = run_bench(game_name, specs + ([vs] if vs and vs not in specs else []), games=games or 20,
-                      workers=max(2, workers), seed=seed)
+                      workers=max(2, workers), seed=seed, game_params=game_params)
         print(f"arena bench on {game_name} ({r['games']} games, {', '.join(specs)}):")
         print(f"  one process: {r['serial_s']:.2f} s, agents thinking {r['think_s']:.2f} s; arena overhead "
               f"{r['overhead_per_game_ms']:.2f} ms/game = {r['overhead_pct']:.1f}% of thinking time")
@@ -97,7 +98,7 @@ def run_arena(game_name: str, specs: list[str], games: int | None, out: str | No
                            sprt=parse_sprt(sprt) if sprt else None,
                            openings=read_openings(openings) if openings else None, bootstrap=bootstrap)
     say = (lambda line: None) if quiet else (lambda line: print(line, flush=True))
-    t = Tournament(game_name, cfg, progress=say)
+    t = Tournament(game_name, cfg, game_params, progress=say)
     if out:
         old = t.recorded()   # refuses the results of another tournament before saying anything
         if old:

@@ -19,10 +19,10 @@ from scripts.inputs import SEED, seconds, side
 DEFAULT_MODEL = str(Path(__file__).resolve().parents[1] / "models" / "checkers" / "model.pt")
 
 
-def _game_and_state(fen: str | None, rules: str = "wcdf"):
+def _game_and_state(fen: str | None, rules: str = "wcdf", game_params: dict | None = None):
     from games.checkers import Checkers
 
-    g = Checkers(rules=rules)
+    g = Checkers(**{"rules": rules, **(game_params or {})})   # checkers:rules=... wins over --rules
     return g, (g.from_text(fen) if fen else g.new_initial_state())
 
 
@@ -38,10 +38,13 @@ class _Parser(argparse.ArgumentParser):
         raise TdplayError(f"{self.prog}: {message}")
 
 
-def _run(fn: Callable[[list[str]], int]) -> Callable[[list[str]], int]:
-    def wrapped(argv: list[str]) -> int:
+def _run(fn: Callable[..., int]) -> Callable[..., int]:
+    import functools
+
+    @functools.wraps(fn)
+    def wrapped(argv: list[str], **game: dict) -> int:
         try:
-            return fn(_strip_game(argv))
+            return fn(_strip_game(argv), **game)
         except TdplayError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
@@ -87,7 +90,7 @@ def perft_cmd(argv: list[str]) -> int:
 
 
 @_run
-def moves_cmd(argv: list[str]) -> int:
+def moves_cmd(argv: list[str], game_params: dict | None = None) -> int:
     """List the legal moves with the resulting FEN."""
     p = _Parser(prog="tdplay moves checkers", description="Legal checkers moves (one per afterstate) and the FEN after each.",
                 epilog='example: tdplay moves checkers --fen "B:W18,24:B12,K22"')
@@ -95,7 +98,7 @@ def moves_cmd(argv: list[str]) -> int:
     p.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; this result is deterministic")
     p.add_argument("--rules", default="wcdf", choices=["wcdf", "openspiel"])
     a = p.parse_args(argv)
-    g, s = _game_and_state(a.fen, a.rules)
+    g, s = _game_and_state(a.fen, a.rules, game_params)
     print(g.render(s))
     o = g.outcome(s)
     if o is not None:
@@ -178,10 +181,10 @@ def _net_of(agent):
     return getattr(searcher, "net", None)
 
 
-def play_cmd(argv: list[str], stdin=None, stdout=None) -> int:
-    """Play checkers against an engine in the terminal."""
+def play_cmd(argv: list[str], stdin=None, stdout=None, game_params: dict | None = None) -> int:
+    """Play checkers against an engine in the terminal (``checkers:rules=openspiel``: game parameters)."""
     try:
-        return _play(_strip_game(argv), stdin or sys.stdin, stdout or sys.stdout)
+        return _play(_strip_game(argv), stdin or sys.stdin, stdout or sys.stdout, game_params or {})
     except TdplayError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -189,7 +192,7 @@ def play_cmd(argv: list[str], stdin=None, stdout=None) -> int:
         return int(e.code or 0)
 
 
-def _play(argv: list[str], stdin, out) -> int:
+def _play(argv: list[str], stdin, out, game_params: dict) -> int:
     p = _Parser(prog="tdplay play checkers", description="Play checkers (WCDF rules) against an engine.",
                 epilog="example: tdplay play checkers --seat white --time 5")
     p.add_argument("--agent", help="opponent agent spec (default: the shipped net, alpha-beta at --time "
@@ -211,7 +214,7 @@ def _play(argv: list[str], stdin, out) -> int:
     def say(text=""):
         print(text, file=out, flush=True)
 
-    g = Checkers()
+    g = Checkers(**game_params)
     spec = a.agent
     if spec is None:
         spec, note = _default_spec(a.time)

@@ -47,6 +47,24 @@ def require_game(name: str) -> str:
     return name
 
 
+def game_arg(text: str) -> tuple[str, dict]:
+    """A game named on the command line, with its parameters: ``checkers:rules=openspiel`` ->
+    ("checkers", {"rules": "openspiel"}) typed by the game's constructor; one line for an unknown one."""
+    from engine.registry import game_spec
+    require_game(text.partition(":")[0].strip())
+    return game_spec(text)
+
+
+def _with_game_params(command: Callable[..., int], game: str, name: str, params: dict) -> Callable[[list[str]], int]:
+    """A game's own subcommand, handed the game parameters given with its name (if it takes them)."""
+    import inspect
+    if not params:
+        return command
+    if "game_params" not in inspect.signature(command).parameters:
+        raise CliError(f"'tdplay {name} {game}' takes no game parameters")
+    return lambda argv: command(argv, game_params=params)
+
+
 def game_commands(game: str) -> dict[str, Callable[[list[str]], int]]:
     """The game-specific subcommands (moves, perft, bench, play ...) a game module ships, if any."""
     module = GAME_COMMANDS.get(game)
@@ -98,7 +116,7 @@ def _dispatch(command: str, argv: list[str]) -> int:
               f"run 'tdplay {command} GAME --help' for the options"
               + ("\n\nexamples:\n" + "\n".join(f"  {e}" for e in examples) if examples else ""))
         return 0 if argv else 2
-    game, rest = argv[0], argv[1:]
+    game, rest = argv[0].partition(":")[0].strip(), argv[1:]
     if command == "bench" and game == "all":
         status = 0
         for name in GAME_COMMANDS:
@@ -106,11 +124,11 @@ def _dispatch(command: str, argv: list[str]) -> int:
                 print(f"== {name}", flush=True)
                 status |= int(game_commands(name)["bench"](rest) or 0)
         return status
-    require_game(game)
+    game, params = game_arg(argv[0])
     cmds = game_commands(game)
     if command not in cmds:
         raise CliError(f"'tdplay {command}' is not available for {game}")
-    return int(cmds[command](rest) or 0)
+    return int(_with_game_params(cmds[command], game, command, params)(rest) or 0)
 
 
 def _stop_like_ctrl_c() -> None:
@@ -145,13 +163,13 @@ def _train_help(game: str) -> tuple[str, str]:
 def cmd_train(argv: list[str]) -> int:
     extra, example = "", "tdplay train backgammon --games 20000 --out runs/bg --eval-every 5000"
     if argv and not argv[0].startswith("-") and any(x in ("-h", "--help") for x in argv[1:]):
-        extra, example = _train_help(require_game(argv[0]))
+        extra, example = _train_help(require_game(argv[0].partition(":")[0].strip()))
     elif argv and argv[0] in ("-h", "--help"):
         from engine.registry import game_names
         extra = (f"'tdplay train GAME --help' lists GAME's learner settings; games: {', '.join(game_names())}\n\n")
     p = parser("tdplay train", "Train an agent by TD(λ) self-play; checkpoints, resume, metrics, evaluation.",
                example, extra)
-    p.add_argument("game")
+    p.add_argument("game", help="GAME or GAME:key=value,... (game parameters, e.g. checkers:rules=openspiel)")
     p.add_argument("--games", type=COUNT, help="total games of the run (default: the game's own)")
     p.add_argument("--out", help="run folder (checkpoint, metrics.csv, model, learning_curve.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -173,19 +191,15 @@ def cmd_train(argv: list[str]) -> int:
         raise CliError(f"--checkpoint-minutes must be a number of minutes >= 0, got {a.checkpoint_minutes:g}")
     from engine.registry import load_game
     from training.trainer import SelfPlayTrainer, TrainConfig, chunk_line
-    require_game(a.game)
-    out_dir(a.out or os.path.join("runs", a.game))
-    game = load_game(a.game)
-    make_learner = _learner_factory(a.game)
-    overrides = {}
-    for item in a.set:
-        k, eq, v = item.partition("=")
-        if not eq or not k:
-            raise CliError(f"--set expects KEY=VALUE, got {item!r}")
-        overrides[k.strip()] = v.strip()
+    from engine.params import parse_setting
+    name, game_params = game_arg(a.game)
+    out_dir(a.out or os.path.join("runs", name))
+    game = load_game(name, **game_params)
+    make_learner = _learner_factory(name)
+    overrides = dict(parse_setting(item, "--set") for item in a.set)
     learner, defaults = make_learner(game, **overrides)
     cfg = TrainConfig(**defaults)
-    cfg.out = a.out or os.path.join("runs", a.game)
+    cfg.out = a.out or os.path.join("runs", name)
     cfg.seed = a.seed
     for field_name, value in (("games", a.games), ("chunk", a.chunk), ("checkpoint_every", a.checkpoint_every),
                               ("eval_every", a.eval_every), ("eval_games", a.eval_games),
@@ -244,19 +258,21 @@ def _play_help() -> str:
 
 
 def cmd_play(argv: list[str]) -> int:
-    if argv and argv[0] not in ("-h", "--help") and "play" in game_commands(argv[0]):
-        return int(game_commands(argv[0])["play"](argv[1:]) or 0)
+    name = argv[0].partition(":")[0].strip() if argv else ""
+    if argv and argv[0] not in ("-h", "--help") and "play" in game_commands(name):
+        name, params = game_arg(argv[0])
+        return int(_with_game_params(game_commands(name)["play"], name, "play", params)(argv[1:]) or 0)
     p = parser("tdplay play", "Play a game against an agent in the terminal.",
                "tdplay play checkers --agent alphabeta:depth=6 --seat 0", _play_help())
-    p.add_argument("game")
+    p.add_argument("game", help="GAME or GAME:key=value,... (game parameters)")
     p.add_argument("--agent", default="random", help="the opponent's agent spec")
     p.add_argument("--seat", type=int, choices=(0, 1), default=0, help="your seat (0 moves first)")
     p.add_argument("--hint", help="agent spec used for 'hint' (default: the opponent)")
     p.add_argument("--seed", type=SEED, default=None)
     a = p.parse_args(argv)
-    require_game(a.game)
+    name, params = game_arg(a.game)
     from scripts.play import play_terminal
-    return play_terminal(a.game, a.agent, a.seat, a.hint, a.seed)
+    return play_terminal(name, a.agent, a.seat, a.hint, a.seed, game_params=params)
 
 
 def cmd_arena(argv: list[str]) -> int:
@@ -268,7 +284,7 @@ def cmd_arena(argv: list[str]) -> int:
                "  tdplay arena 2048 --agents random heuristic --games 50 --out runs/arena-2048\n"
                "  tdplay arena backgammon --agents pubeval random --games 40 --bench   # speed-up and overhead\n"
                "  tdplay arena checkers --agents random random --games 10   # an agent against itself: random#1, random#2")
-    p.add_argument("game")
+    p.add_argument("game", help="GAME or GAME:key=value,... (game parameters, e.g. checkers:rules=openspiel)")
     p.add_argument("--agents", nargs="+", required=True, metavar="SPEC", help="agent specs, e.g. random pubeval")
     p.add_argument("--games", type=COUNT, default=None,
                    help="games per pair (one-player games: per agent); default 100, with --sprt at most 10000")
@@ -284,15 +300,15 @@ def cmd_arena(argv: list[str]) -> int:
     p.add_argument("--bench", action="store_true", help="measure the arena's overhead and its speed-up with workers")
     p.add_argument("--seed", type=SEED, default=0)
     a = p.parse_args(argv)
-    require_game(a.game)
+    name, game_params = game_arg(a.game)
     if a.out and not a.bench:
         out_dir(a.out)
     from scripts.arena import label_entries, run_arena
     agents, vs = label_entries(a.agents, a.vs)
     try:
-        return run_arena(a.game, agents, a.games, a.out, a.seed, vs=vs, workers=a.workers, backend=a.backend,
+        return run_arena(name, agents, a.games, a.out, a.seed, vs=vs, workers=a.workers, backend=a.backend,
                          ray_address=a.ray_address, sprt=a.sprt, openings=a.openings, bench=a.bench,
-                         bootstrap=a.bootstrap)
+                         bootstrap=a.bootstrap, game_params=game_params)
     except KeyboardInterrupt:
         if a.bench:
             print("\ninterrupted", file=sys.stderr)
@@ -383,7 +399,8 @@ def _kernel_notice(command: str, rest: list[str]) -> None:
     if command == "demo" or (command == "bench" and rest[:1] == ["all"]):
         kernel_cache.announce_compiles(game_names())
     else:
-        kernel_cache.announce_compiles([rest[0]] if rest and rest[0] in game_names() else [])
+        game = rest[0].partition(":")[0] if rest else ""
+        kernel_cache.announce_compiles([game] if game in game_names() else [])
 
 
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {

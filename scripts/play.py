@@ -11,9 +11,9 @@ from eval.arena import play_game
 
 
 def play_terminal(game_name: str, agent_spec: str, seat: int, hint_spec: str | None, seed: int | None,
-                  stdin=None, stdout=None) -> int:
+                  stdin=None, stdout=None, game_params: dict | None = None) -> int:
     out = stdout or sys.stdout
-    game = load_game(game_name)
+    game = load_game(game_name, **(game_params or {}))
     opponent = load_agent(game, agent_spec)
     hint_agent = load_agent(game, hint_spec) if hint_spec else (opponent if hasattr(opponent, "analyse") else None)
     human = HumanAgent(game, hint_agent, stdin=stdin, stdout=out)

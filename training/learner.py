@@ -51,34 +51,12 @@ class Learner(Protocol):
         """Write the playable model file that ``load_agent`` specs point at (e.g. ``td:model=PATH``)."""
 
 
-def coerce_settings(factory: Any, settings: dict[str, str]) -> dict[str, Any]:
-    """Turn ``--set key=value`` strings into the types of ``factory``'s keyword defaults, with clear errors."""
-    import inspect
-
-    from engine.game import TdplayError
-    params = inspect.signature(factory).parameters
-    out: dict[str, Any] = {}
-    for key, text in settings.items():
-        if key not in params or key in ("self", "game"):
-            known = ", ".join(k for k in params if k not in ("self", "game"))
-            raise TdplayError(f"unknown learner setting {key!r}; settings: {known}")
-        default = params[key].default
-        try:
-            if isinstance(default, bool):
-                if text.lower() not in ("1", "0", "true", "false", "yes", "no"):
-                    raise ValueError
-                out[key] = text.lower() in ("1", "true", "yes")
-            elif isinstance(default, int):
-                out[key] = int(float(text)) if float(text).is_integer() else int(text)
-            elif isinstance(default, float):
-                out[key] = float(text)
-            elif isinstance(default, tuple):
-                out[key] = tuple(int(x) for x in text.replace("x", ",").split(",") if x)
-            else:
-                out[key] = text
-        except ValueError:
-            raise TdplayError(f"learner setting {key}={text!r} is not a valid {type(default).__name__}") from None
-    return out
+def coerce_settings(factory: Any, settings: dict[str, Any]) -> dict[str, Any]:
+    """``--set key=value`` settings typed by ``factory``'s signature (``engine.params.bind``: one line for an
+    unknown setting, listing the known ones, or for a value of the wrong type)."""
+    from engine.params import bind
+    game = getattr(factory, "game_name", "")
+    return bind(factory, settings, f"{game} learner setting".strip())
 
 
 def learner_settings(factory: Any) -> tuple[list[tuple[str, Any, str]], str | None]:

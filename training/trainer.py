@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from engine.game import Game, TdplayError
+from engine.params import current_names
 from training.checkpoint import load_checkpoint, save_checkpoint
 from training.learner import Learner
 
@@ -106,7 +107,7 @@ class SelfPlayTrainer:
         ck = load_checkpoint(self.checkpoint_path, game=self.game.name, encoder=self.learner.encoder_name)
         cfg = ck["config"]
         mine = json.loads(json.dumps({"learner": self.learner.config(), **self._schedule()}))
-        saved = dict(cfg.get("learner", {}))
+        saved = current_names(cfg.get("learner", {}))   # settings renamed since (lambda -> lam) read as now
         for k, v in self._defaults_of_new_settings(saved).items():  # settings added after the run began
             if k in mine["learner"] and mine["learner"][k] == v:
                 saved[k] = v

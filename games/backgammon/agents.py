@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.game import TdplayError
-from engine.registry import Params
+from engine.params import typed_params
 
 from .game import Backgammon, apply_steps, gnubg_board
 
@@ -66,15 +66,13 @@ class _GnubgReferee:
                           f"{self.game.to_text(state)}")
 
 
-def make_pubeval_agent(game, **params):
-    Params("pubeval", params).done()
+@typed_params("agent pubeval")
+def make_pubeval_agent(game):
     return _GnubgReferee(game, "pubeval")
 
 
-def make_gnubg_agent(game, **params):
-    p = Params("gnubg", params)
-    ply = p.int("ply", 0)
-    p.done()
+@typed_params("agent gnubg")
+def make_gnubg_agent(game, ply: int = 0):
     if ply not in (0, 1, 2):
         raise TdplayError(f"agent gnubg: ply must be 0, 1 or 2, not {ply}")
     return _GnubgReferee(game, "gnubg", ply)

@@ -69,7 +69,7 @@ class BackgammonTDLearner:
     def config(self) -> dict[str, Any]:
         return {"game": self.game_name, "encoder": self.encoder_name, "hidden": self.hidden,
                 "heads": list(HEADS), "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
-                "alpha_min": self.alpha_min, "lambda": self.lam, "epsilon": self.epsilon,
+                "alpha_min": self.alpha_min, "lam": self.lam, "epsilon": self.epsilon,
                 "init_seed": self.init_seed, "init_scale": self.init_scale, "mirror": self.mirror,
                 "start_from": self.start_from}
 

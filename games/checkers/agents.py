@@ -1,7 +1,7 @@
 """Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH]``.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
-``eval=td:model=PATH`` (or ``eval=td,model=PATH``) loads the project's one model format, a ``.pt``
+``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
 written by ``engine.value.save_model`` (game ``checkers``, encoder ``checkers32_v1``, a tanh MLP
 with one tanh output: the side to move's value in [-1, 1]); its weights are converted to the numba
 MLP that the alpha-beta search evaluates. ``td:model=PATH,ply=N[,time=S]`` reaches the same search
@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from engine.game import TdplayError
-from engine.registry import Params
+from engine.params import Spec, bind, split_items, typed_params
 from games.checkers.search import AlphaBeta, Net
 
 LADDER = (2, 4, 6, 8)
@@ -24,7 +24,7 @@ LADDER = (2, 4, 6, 8)
 def load_net(path: str) -> Net:
     """A checkers model file (``engine.value.save_model`` .pt) as the search's numba ``Net``."""
     from engine.value import load_numba_model
-    from games.checkers.learner import net_from_torch
+    from games.checkers.model import net_from_torch
     if not Path(path).is_file():
         raise TdplayError(f"checkers: model file {path!r} not found")
     net, _ = load_numba_model(path, game="checkers", encoder="checkers32_v1")
@@ -103,38 +103,37 @@ class AlphaBetaAgent:
         return self.last.move
 
 
-def make_alphabeta_agent(game, depth=None, time=None, nodes=None, eval="material", model=None, **rest):
-    p = Params("alphabeta", {k: v for k, v in dict(depth=depth, time=time, nodes=nodes, eval=eval,
-                                                      model=model, **rest).items() if v is not None})
-    d, t, n = p.int("depth"), p.float("time"), p.int("nodes")
-    ev = p.str("eval", "material")
-    model_path = p.str("model")
-    p.done()
+def _td_eval(model: str | None = None) -> str | None:
+    """What ``eval=td:...`` may set: the model file."""
+    return model
+
+
+@typed_params("agent alphabeta")
+def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
+                         eval: Spec | None = None, model: str | None = None):
+    d, t, n = depth, time, nodes
+    ev = eval or Spec("material", {}, "material")
+    model_path = model
     if getattr(game, "name", None) != "checkers":
         raise TdplayError("alphabeta agents play checkers only")
     for key, v in (("depth", d), ("time", t), ("nodes", n)):
         if v is not None and v <= 0:
             raise TdplayError(f"agent alphabeta: {key} must be positive")
     net = None
-    if ev.startswith("td"):
-        _, _, rest_s = ev.partition(":")
-        if rest_s:
-            key, eq, val = rest_s.partition("=")
-            if key.strip() != "model" or not eq:
-                raise TdplayError(f"agent alphabeta: eval={ev!r}; expected eval=td:model=PATH")
-            model_path = val.strip()
+    if ev.kind == "td":
+        model_path = bind(_td_eval, ev.params, "agent alphabeta: eval=td").get("model", model_path)
         if not model_path:
             raise TdplayError("agent alphabeta: eval=td needs model=PATH (a .pt from engine.value.save_model)")
         net = load_net(model_path)
-    elif ev != "material":
-        raise TdplayError(f"agent alphabeta: unknown eval {ev!r}; use material or td:model=PATH")
-    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=ev)
+    elif ev.kind != "material" or ev.params:
+        raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material or td:model=PATH")
+    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev))
 
 
 def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:
     """``alphabeta:depth=2/4/6/8[,...]`` -> one spec per depth (the heuristic-eval ladder)."""
     kind, _, rest = spec.partition(":")
-    items = [x for x in rest.split(",") if x]
+    items = [x for x in split_items(rest) if x]
     for i, item in enumerate(items):
         key, _, val = item.partition("=")
         if "/" in val:

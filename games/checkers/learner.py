@@ -358,7 +358,7 @@ class CheckersTDLearner:
     def config(self) -> dict[str, Any]:
         return {"game": "checkers", "rules": self.game.rules, "encoder": ENCODER, "hidden": self.hidden,
                 "depth": self.depth, "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
-                "lambda": self.lam, "td_leaf": self.td_leaf, "random_plies": self.random_plies,
+                "lam": self.lam, "td_leaf": self.td_leaf, "random_plies": self.random_plies,
                 "max_abs_score": self.max_abs_score, "max_plies": self.max_plies, "init": self.init,
                 "init_seed": self.init_seed, "eval_depth": self.eval_depth, "tt_bits": self.tt_bits,
                 "update": "offline TD(lambda) at the end of each game"}

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from engine.game import IllegalMoveError, TdplayError
-from engine.registry import Params
+from engine.params import typed_params
 from games.g2048 import kernels as B
 from games.g2048.game import G2048State
 from games.g2048.model import load_model
@@ -91,13 +91,10 @@ class HeuristicAgent:
         return best
 
 
-def make_ntuple_agent(game: Any, **params: str) -> NTupleAgent:
+@typed_params("agent ntuple")
+def make_ntuple_agent(game: Any, model: str | None = None, ply: int = 1, cache_bits: int = 20) -> NTupleAgent:
     _check_game(game)
-    p = Params("ntuple", params)
-    path = p.str("model")
-    ply = p.int("ply", 1)
-    cache_bits = p.int("cache_bits", 20)
-    p.done()
+    path = model
     if not path:
         raise TdplayError("agent ntuple: model=PATH is required (a file written by the 2048 learner)")
     if ply not in (1, 2, 3):
@@ -106,9 +103,7 @@ def make_ntuple_agent(game: Any, **params: str) -> NTupleAgent:
     return NTupleAgent(net, ply=ply, cache_bits=cache_bits, name=f"ntuple(ply={ply})")
 
 
-def make_heuristic_agent(game: Any, **params: str) -> HeuristicAgent:
+@typed_params("agent heuristic")
+def make_heuristic_agent(game: Any, empty: float = 10.0, corner: float = 5.0, mono: float = 1.0) -> HeuristicAgent:
     _check_game(game)
-    p = Params("heuristic", params)
-    agent = HeuristicAgent(empty=p.float("empty", 10.0), corner=p.float("corner", 5.0), mono=p.float("mono", 1.0))
-    p.done()
-    return agent
+    return HeuristicAgent(empty=empty, corner=corner, mono=mono)
