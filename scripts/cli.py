@@ -411,6 +411,7 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "bench": (lambda argv: _dispatch("bench", argv), "measure speed (move generation, training, search)"),
     "perft": (lambda argv: _dispatch("perft", argv), "count move-tree leaves (checkers)"),
     "moves": (lambda argv: _dispatch("moves", argv), "list the legal moves of a position"),
+    "convert": (lambda argv: _dispatch("convert", argv), "convert model files to and from other programs' formats"),
     "experiment": (cmd_experiment, "textbook experiments (random-walk)"),
     "demo": (cmd_demo, "short arenas of the shipped agents"),
     "warmup": (cmd_warmup, "compile the numba kernels once (make setup runs it)"),

@@ -103,7 +103,8 @@ def cmd_bench(argv: list[str]) -> int:
                  "the max score and the rates of reaching 2048 ... 32768.\n\n"
                  "examples:\n  tdplay bench 2048 --quick\n"
                  "  tdplay bench 2048 --scores models/2048/model.npz --games 10000 --ply 1 --out runs/scores-1.jsonl\n"
-                 "  tdplay bench 2048 --scores models/2048/model.npz --games 1000 --ply 2 --seed 1")
+                 "  tdplay bench 2048 --scores models/2048/model.npz --games 1000 --ply 2 --seed 1\n"
+                 "  tdplay bench 2048 --scores models/2048/model.npz --games 2000 --ply 1 --vs-tdl2048 build/tdl2048")
     ap.add_argument("--quick", action="store_true", help="a short run (a few seconds after compilation)")
     ap.add_argument("--patterns", default="4x6patt", help="n-tuple network for (b)-(d) (default 4x6patt)")
     ap.add_argument("--seed", type=SEED, default=1)
@@ -115,8 +116,18 @@ def cmd_bench(argv: list[str]) -> int:
     sg.add_argument("--out", metavar="FILE", help="append each chunk of games to FILE (JSONL); rerun to resume")
     sg.add_argument("--chunk", type=at_least(0), default=0, help="games per kernel call (default 100/10/2 at ply 1/2/3)")
     sg.add_argument("--workers", type=COUNT, default=1, help="processes playing chunks side by side")
+    sg.add_argument("--vs-tdl2048", metavar="BINARY", help="with --scores: run TDL2048's BINARY on the same weights "
+                    "and games count, alternating --rounds times, and print the CPU-time ratio of the whole processes")
+    sg.add_argument("--rounds", type=COUNT, default=3, help="rounds of --vs-tdl2048 (default 3)")
     args = ap.parse_args(argv)
     try:
+        if args.vs_tdl2048:
+            if not args.scores:
+                raise TdplayError("--vs-tdl2048 needs --scores MODEL")
+            from games.g2048.tdl2048 import side_by_side
+            side_by_side(args.scores, args.vs_tdl2048, args.games, args.ply, args.seed, args.rounds,
+                         [sys.executable, "-m", "scripts.cli"])
+            return 0
         if args.scores:
             return run_scores(args.scores, args.games, args.ply, args.seed, args.out, args.chunk,
                               workers=args.workers)
@@ -582,7 +593,35 @@ def demo(games: int | None = None, seed: int = 0, train_seconds: float = 120.0, 
               f"[{time.perf_counter() - t:.1f} s]", file=f, flush=True)
 
 
-COMMANDS: dict[str, Callable[[list[str]], int]] = {"moves": cmd_moves, "bench": cmd_bench, "play": cmd_play}
+def cmd_convert(argv: list[str]) -> int:
+    ap = _parser("tdplay convert 2048", "Convert an n-tuple net between tdplay's .npz model and TDL2048's .w weight\n"
+                 "file (either way, by OUT's extension; the weights are copied exactly, float32). A .w file also\n"
+                 "plays as it is: ntuple:model=FILE.w.\n\n"
+                 "examples:\n  tdplay convert 2048 models/2048/model.npz runs/model.w\n"
+                 "  tdplay convert 2048 runs/model.w runs/model.npz")
+    ap.add_argument("model", help="a tdplay .npz model or a TDL2048 .w file")
+    ap.add_argument("out", type=out_file, help="the file to write: .w for TDL2048, .npz for tdplay")
+    ap.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; conversion is exact")
+    args = ap.parse_args(argv)
+    try:
+        from games.g2048.model import load_model, save_model
+        from games.g2048.tdl2048 import save_net
+        net, meta = load_model(args.model)
+        if args.out.endswith(".w"):
+            save_net(net, args.out)
+        elif args.out.endswith(".npz"):
+            save_model(args.out, net, config=meta.get("config") or {"converted_from": os.path.abspath(args.model)})
+        else:
+            raise TdplayError(f"{args.out!r}: the output must end in .w (TDL2048) or .npz (tdplay)")
+        print(f"{args.model} -> {args.out}: {len(net.patterns)} tuples ({net.pattern_string}), {net.size:,} weights")
+    except TdplayError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+COMMANDS: dict[str, Callable[[list[str]], int]] = {"moves": cmd_moves, "bench": cmd_bench, "play": cmd_play,
+                                                   "convert": cmd_convert}
 
 
 if __name__ == "__main__":

@@ -12,7 +12,8 @@ A model is an ``.npz`` archive (``numpy.savez``; never pickled, always read with
 - ``meta``: UTF-8 JSON as uint8, ``{"format": "tdplay-ntuple", "version": 1, "game": "2048",
   "encoder": "ntuple_4x6patt_v1", "patterns": "012345 ...", "size": N, "config": {...}, ...}``.
 
-``load_model`` refuses anything else — a foreign or truncated file, another game, another feature
+``load_model`` also reads TDL2048's ``.w`` weight files (``games.g2048.tdl2048``), so a
+net trained there plays here as ``ntuple:model=FILE.w``. It refuses anything else — a foreign or truncated file, another game, another feature
 set, a weight count that does not match the patterns — with a one-line ``TdplayError``.
 """
 from __future__ import annotations
@@ -63,7 +64,15 @@ def _fill_value(weights: np.ndarray) -> float:
     return float(values[np.argmax(counts)]) if values.size else 0.0
 
 
+def _tdl2048_meta(net: NTupleNet) -> dict[str, Any]:
+    return {"format": "tdl2048", "game": "2048", "encoder": net.feature_name,
+            "patterns": net.pattern_string, "size": int(net.size), "config": {}}
+
+
 def read_meta(path: str) -> dict[str, Any]:
+    from games.g2048.tdl2048 import is_tdl2048_file, load_net
+    if is_tdl2048_file(os.fspath(path)):
+        return _tdl2048_meta(load_net(path))
     return _open(path)[0]
 
 
@@ -96,6 +105,12 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
 
 def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet, dict[str, Any]]:
     """The network and its metadata; ``expect_encoder`` (e.g. ``ntuple_4x6patt_v1``) is checked if given."""
+    from games.g2048.tdl2048 import is_tdl2048_file, load_net
+    if is_tdl2048_file(os.fspath(path)):
+        net = load_net(path)
+        if expect_encoder is not None and net.feature_name != expect_encoder:
+            raise TdplayError(f"{path!r} uses features {net.feature_name!r}, expected {expect_encoder!r}")
+        return net, _tdl2048_meta(net)
     meta, z = _open(path)
     try:
         pats = parse_patterns(str(meta.get("patterns", "")))
