@@ -130,7 +130,7 @@ class Checkers(GameBase):
         from games.checkers.agents import NetSearch
         if encoder not in (None, "checkers32_v1"):
             raise TdplayError(f"checkers: the search reads checkers32_v1 features, not {encoder!r}")
-        from games.checkers.learner import net_from_torch
+        from games.checkers.model import net_from_torch
         return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
 
     def warmup(self) -> None:

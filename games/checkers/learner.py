@@ -47,10 +47,11 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
+from engine.learner import EpisodeStats
 from games.checkers.kernels import CAP, gen_moves
+from games.checkers.model import net_from_torch  # noqa: F401  (here for older imports)
 from games.checkers.search import (BACK_B, BACK_W, CENTRE, MATE, MAXPLY, NET_SCALE, NFEAT, Net, encode_into,
                                    net_forward, search_kernel, zobrist)
-from training.learner import EpisodeStats
 
 ENCODER = "checkers32_v1"
 
@@ -272,25 +273,6 @@ def initial_weights(hidden: int, init: str, seed: int) -> list[np.ndarray]:
     elif init != "random":
         raise TdplayError(f"checkers learner: init must be 'material' or 'random', got {init!r}")
     return [a.astype(np.float32) for a in (W0, b0, W1, b1)]
-
-
-def net_from_torch(net) -> Net:
-    """A torch MLP from ``engine.value.load_model``, or the ``NumbaMLP`` of ``load_numba_model``
-    (tanh hidden, tanh output, 134 inputs, 1 head), as the numba ``Net`` the alpha-beta search evaluates."""
-    cfg = net.config()
-    if cfg["hidden"] != "tanh" or cfg["output"] != "tanh":
-        raise TdplayError(f"checkers: the search needs tanh hidden and output units; the model has "
-                          f"{cfg['hidden']} / {cfg['output']}")
-    if hasattr(net, "layer_weights"):
-        weights = [w.astype(np.float32) for w in net.layer_weights()]
-    else:
-        weights = []
-        for layer in net.layers:
-            weights += [layer.weight.detach().cpu().numpy(), layer.bias.detach().cpu().numpy()]
-    try:
-        return Net(weights)
-    except ValueError as e:
-        raise TdplayError(f"checkers: model does not fit the search: {e}") from None
 
 
 def torch_net(weights: list[np.ndarray]):
