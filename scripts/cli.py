@@ -190,6 +190,7 @@ def cmd_train(argv: list[str]) -> int:
     if not 0 <= a.checkpoint_minutes < float("inf"):
         raise CliError(f"--checkpoint-minutes must be a number of minutes >= 0, got {a.checkpoint_minutes:g}")
     from engine.registry import load_game
+    from eval.evaluation import evaluate_agent
     from training.trainer import SelfPlayTrainer, TrainConfig, chunk_line
     from engine.params import parse_setting
     name, game_params = game_arg(a.game)
@@ -209,7 +210,7 @@ def cmd_train(argv: list[str]) -> int:
     cfg.checkpoint_minutes = a.checkpoint_minutes
     cfg.tensorboard = not a.no_tensorboard
     cfg.progress = not a.no_progress
-    trainer = SelfPlayTrainer(game, learner, cfg)
+    trainer = SelfPlayTrainer(game, learner, cfg, evaluation=evaluate_agent)
     try:
         summary = trainer.run(resume=a.resume)
     except KeyboardInterrupt:
@@ -367,7 +368,7 @@ def cmd_demo(argv: list[str]) -> int:
     if a.games is not None and a.games < 1:
         raise CliError(f"--games must be at least 1, got {a.games}")
     from scripts.demo import run_demo
-    return run_demo(a.games, a.seed)
+    return run_demo(a.games, a.seed, GAME_COMMANDS)
 
 
 def cmd_warmup(argv: list[str]) -> int:

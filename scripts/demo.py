@@ -5,10 +5,11 @@ import importlib
 import time
 
 from engine.game import TdplayError
-from scripts.cli import GAME_COMMANDS
 
 
-def run_demo(games: int | None, seed: int) -> int:
+def run_demo(games: int | None, seed: int, command_modules: dict[str, str]) -> int:
+    """The random walk, then the ``demo`` of every game whose command module (game -> module path,
+    given by the command line that dispatches to them) has one."""
     if games is not None and games < 1:   # each game's demo reads 0 as "its own default"
         raise TdplayError(f"--games must be at least 1, got {games}")
     from training.random_walk import run
@@ -16,7 +17,7 @@ def run_demo(games: int | None, seed: int) -> int:
     print("== TD(λ) core: 19-state random walk (Sutton & Barto Fig. 12.6), best α per λ")
     print(run(runs=100, episodes=10, seed=seed).table())
     ran = []
-    for game, module in GAME_COMMANDS.items():
+    for game, module in command_modules.items():
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError:

@@ -179,10 +179,11 @@ def test_match_openings_and_the_trainers_evaluation_on_the_deck(tmp_path):
     assert pair.games == 4 and pair.wins + pair.draws + pair.losses == 4
     # the trainer's periodic evaluation plays the deck: deterministic agents on the same ballots give
     # the same result whatever the evaluation's seed, and the Tournament holds the deck's openings
+    from eval.evaluation import evaluate_agent
     from training.trainer import SelfPlayTrainer, TrainConfig
     cfg = TrainConfig(games=2, chunk=2, checkpoint_every=2, out=str(tmp_path / "e"), seed=3, eval_games=6,
                       eval_opponent="alphabeta:depth=1", tensorboard=False, progress=False)
-    t = SelfPlayTrainer(G, _small(), cfg)
+    t = SelfPlayTrainer(G, _small(), cfg, evaluation=evaluate_agent)
     first = t.evaluate()
     t.chunks_done = 7                     # another evaluation seed
     assert t.evaluate() == {**first, "games": t.games_played}

@@ -15,6 +15,7 @@ import pytest
 import torch
 
 from engine.game import TdplayError
+from eval.evaluation import evaluate_agent
 from processes import start_in_background, stop_and_wait, wait_until
 from toygames import TicTacToe
 from training.checkpoint import load_checkpoint
@@ -182,7 +183,7 @@ def _learner(seed=1):
 def _trainer(out, games, learner=None, **kw):
     cfg = TrainConfig(games=games, chunk=10, checkpoint_every=20, out=str(out), seed=1, tensorboard=False,
                       progress=False, **kw)
-    return SelfPlayTrainer(TicTacToe(), learner or _learner(), cfg)
+    return SelfPlayTrainer(TicTacToe(), learner or _learner(), cfg, evaluation=evaluate_agent)
 
 
 def _weights(trainer):

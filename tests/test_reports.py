@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+from eval.evaluation import evaluate_agent
 from eval.report import labels, markdown, text_tables, write_report
 from eval.tournament import RESULTS, Tournament, TournamentConfig, read_results, summarise
 
@@ -215,7 +216,7 @@ def _trainer(out, games, seed=1, **kw):
     cfg = dict(games=games, chunk=10, checkpoint_every=20, out=str(out), seed=seed, tensorboard=False,
                progress=False)
     cfg.update(kw)
-    return SelfPlayTrainer(g, learner, TrainConfig(**cfg))
+    return SelfPlayTrainer(g, learner, TrainConfig(**cfg), evaluation=evaluate_agent)
 
 
 def test_the_trainer_prints_evaluations_as_sentences(tmp_path, capsys):

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from engine.value import ModelFileError
+from eval.evaluation import evaluate_agent
 from processes import start_in_background, stop_and_wait, wait_until
 from toygames import TicTacToe
 from training.checkpoint import load_checkpoint, save_checkpoint
@@ -25,7 +26,7 @@ def make(tmp, games, seed=1, **kw):
     learner = TorchTDLearner(g, g.encoder(), hidden=(16,), alpha=0.2, lam=0.7, epsilon=0.1, init_seed=seed)
     cfg = TrainConfig(games=games, chunk=10, checkpoint_every=20, out=str(tmp), seed=seed,
                       tensorboard=False, progress=False, **kw)
-    return SelfPlayTrainer(g, learner, cfg)
+    return SelfPlayTrainer(g, learner, cfg, evaluation=evaluate_agent)
 
 
 def weights(trainer):

@@ -1,54 +1,13 @@
-"""What the self-play trainer drives: a Learner plays episodes against itself and learns from them.
+"""Learner settings: typing ``--set key=value`` and describing a learner's settings for ``--help``.
 
-The trainer (training.trainer.SelfPlayTrainer) is game-agnostic: it asks a learner for chunks of
-episodes, each chunk seeded from the run's SeedSequence by its index, and handles progress,
-metrics, checkpoints, resume and periodic evaluation. A learner owns the game, the value function,
-the exploration policy and the update rule; fast learners run whole episodes inside numba kernels.
-
-Determinism contract: ``play_episodes(n, seed)`` depends only on the learner's weights/state and the
-seed, so a run resumed from a checkpoint taken at a chunk boundary reproduces the uninterrupted run.
+The ``Learner`` protocol and ``EpisodeStats`` live in ``engine.learner`` (games define their learners
+against it without importing ``training``); they are re-exported here for older imports.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
-import numpy as np
-
-
-@dataclass
-class EpisodeStats:
-    """What a chunk of self-play episodes reports back to the trainer."""
-
-    returns: np.ndarray            # (n,) player-0 return of each episode (score for one-player games)
-    lengths: np.ndarray            # (n,) decisions per episode
-    td_error: float                # mean |TD error| over the chunk's updates
-    extra: dict[str, float] = field(default_factory=dict)  # game-specific figures (gammon rate, max tile...)
-
-
-@runtime_checkable
-class Learner(Protocol):
-    game_name: str
-    encoder_name: str              # versioned encoder / feature set, checked when a checkpoint loads
-
-    def config(self) -> dict[str, Any]:
-        """Hyper-parameters that define the learner (saved in checkpoints, JSON-serialisable)."""
-
-    def play_episodes(self, n: int, seed: int) -> EpisodeStats:
-        """Play ``n`` self-play episodes seeded by ``seed``, learning online as they go."""
-
-    def state_dict(self) -> dict[str, Any]:
-        """Everything needed to resume exactly: weights, traces, optimiser state, step counters.
-
-        Values must be numpy arrays, torch tensors, or JSON-serialisable scalars / lists / dicts."""
-
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
-
-    def make_agent(self) -> Any:
-        """An engine Agent that plays greedily with the current weights (used for evaluation)."""
-
-    def save_model(self, path: str) -> None:
-        """Write the playable model file that ``load_agent`` specs point at (e.g. ``td:model=PATH``)."""
+from engine.learner import EpisodeStats, Learner  # noqa: F401  (here for older imports)
 
 
 def coerce_settings(factory: Any, settings: dict[str, Any]) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from engine.agents import SearchAgent
 from engine.game import CHANCE, TERMINAL, Game
 from engine.search import Greedy
 from engine.value import build_mlp, make_evaluator, save_model
-from training.learner import EpisodeStats
+from engine.learner import EpisodeStats
 from training.td import EligibilityTraceTD, Schedule
 
 

@@ -1,8 +1,9 @@
-"""The one self-play trainer: any game, any learner (training.learner.Learner), any exploration.
+"""The one self-play trainer: any game, any learner (engine.learner.Learner), any exploration.
 
 It asks the learner for chunks of episodes (chunk k is seeded by SeedSequence(seed, k)), and around
 them: a progress bar (games/s, recent mean return, TD error), metrics to CSV and TensorBoard, a
-learning-curve PNG, periodic evaluation through the arena, and atomic checkpoints every N games and
+learning-curve PNG, periodic evaluation by the ``evaluation`` it is handed (the command line hands it
+``eval.evaluation.evaluate_agent``), and atomic checkpoints every N games and
 every M minutes. ``resume=True`` continues a killed run from its last checkpoint; because chunks are
 seeded by index, a resumed run reproduces the uninterrupted run's weights exactly.
 
@@ -29,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from engine.game import Game, TdplayError
+from engine.learner import Evaluation, EvaluationRequest, Learner
 from engine.params import current_names
 from training.checkpoint import load_checkpoint, save_checkpoint
-from training.learner import Learner
 
 
 @dataclass
@@ -70,12 +71,18 @@ def chunk_seed(seed: int, chunk_index: int) -> int:
 
 
 class SelfPlayTrainer:
-    def __init__(self, game: Game, learner: Learner, config: TrainConfig):
+    """Trains ``learner`` on ``game`` as ``config`` says; ``evaluation`` plays the periodic evaluations
+    (needed when ``config.eval_every`` is set)."""
+
+    def __init__(self, game: Game, learner: Learner, config: TrainConfig, evaluation: Evaluation | None = None):
         if min(config.games, config.chunk, config.checkpoint_every, config.eval_games) < 1:
             raise TdplayError("games, chunk, checkpoint_every and eval_games must be at least 1")
         if config.eval_every < 0 or config.checkpoint_minutes < 0:
             raise TdplayError("eval_every and checkpoint_minutes must not be negative (0 = none)")
+        if config.eval_every and evaluation is None:
+            raise TdplayError("eval_every needs an evaluation to play (SelfPlayTrainer(..., evaluation=...))")
         self.game, self.learner, self.cfg = game, learner, config
+        self.evaluation = evaluation
         self.games_played = 0
         self.chunks_done = 0
         self.out = config.out
@@ -166,25 +173,13 @@ class SelfPlayTrainer:
                     tb.add_scalar(f"{prefix}/{k}", v, row["games"])
 
     def evaluate(self) -> dict[str, Any]:
+        """One evaluation row: the games played so far, then what the evaluation reports."""
+        if self.evaluation is None:
+            raise TdplayError("this trainer was given no evaluation to play")
         cfg = self.cfg
-        agent = self.learner.make_agent()
-        if self.game.num_players == 1 or cfg.eval_opponent is None:
-            from eval.arena import mean_ci, play_game
-            scores = []
-            for i in range(cfg.eval_games):
-                played = play_game(self.game, [agent], np.random.default_rng([cfg.seed, i]),
-                                   [np.random.default_rng([cfg.seed, i, 1])], record_moves=False)
-                scores.append(played.score)
-            m, ci = mean_ci(scores)
-            return {"games": self.games_played, "opponent": "none", "points": round(m, 4), "ci": round(ci, 4)}
-        from eval.tournament import Tournament, TournamentConfig
-        # the match starts from the game's default openings where it has them (checkers: the ACF
-        # deck, each ballot twice with colours swapped), so every evaluation plays the same ballots
-        match = TournamentConfig(["learner", cfg.eval_opponent], games=cfg.eval_games,
-                                 seed=chunk_seed(cfg.seed + 1, self.chunks_done), record_moves=False, bootstrap=0)
-        r = Tournament(self.game, match, players={"learner": agent}).run().pairs[0]
-        return {"games": self.games_played, "opponent": cfg.eval_opponent, "points": round(r.points, 4),
-                "ci": round(r.points_ci, 4), "score": round(r.score, 4)}
+        request = EvaluationRequest(cfg.eval_games, cfg.eval_opponent, cfg.seed,
+                                    chunk_seed(cfg.seed + 1, self.chunks_done))
+        return {"games": self.games_played, **self.evaluation(self.game, self.learner.make_agent(), request)}
 
     # -- the loop -------------------------------------------------------------------------------
     def _defaults_of_new_settings(self, saved: dict[str, Any]) -> dict[str, Any]:

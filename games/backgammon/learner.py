@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from engine.game import TdplayError
-from training.learner import EpisodeStats
+from engine.learner import EpisodeStats
 
 from . import kernels as K
 from .encoding import HEADS, Tesauro198

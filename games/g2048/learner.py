@@ -1,4 +1,4 @@
-"""Afterstate TD learners for 2048 n-tuple networks (the ``training.learner.Learner`` protocol).
+"""Afterstate TD learners for 2048 n-tuple networks (the ``engine.learner.Learner`` protocol).
 
 Every episode runs inside one numba kernel that plays greedily — the move maximising
 ``r + V(afterstate)``, ties to the lowest move id — and learns online:
@@ -61,11 +61,11 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
+from engine.learner import EpisodeStats
 from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, transpose
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
 from games.g2048.ntuple import NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at
-from training.learner import EpisodeStats
 
 
 @njit(cache=True, inline="always")
