@@ -112,7 +112,10 @@ def cmd_bench(argv: list[str]) -> int:
     sg = ap.add_argument_group("scores (instead of the speed benches)")
     sg.add_argument("--scores", metavar="MODEL", help="play --games games with MODEL at --ply and report scores")
     sg.add_argument("--games", type=COUNT, default=1000)
-    sg.add_argument("--ply", type=int, default=1, choices=(1, 2, 3))
+    sg.add_argument("--ply", type=int, default=1, choices=range(1, 7), metavar="1..6")
+    sg.add_argument("--limit", metavar="DEPTHS", help="depth by number of empty cells, e.g. 555544443 (TDL2048's limit=)")
+    sg.add_argument("--downgrade", type=at_least(0), default=0, metavar="SUM",
+                    help="tile-downgrading from this tile sum on (32768; default 0: off)")
     sg.add_argument("--out", metavar="FILE", help="append each chunk of games to FILE (JSONL); rerun to resume")
     sg.add_argument("--chunk", type=at_least(0), default=0, help="games per kernel call (default 100/10/2 at ply 1/2/3)")
     sg.add_argument("--workers", type=COUNT, default=1, help="processes playing chunks side by side")
@@ -130,7 +133,7 @@ def cmd_bench(argv: list[str]) -> int:
             return 0
         if args.scores:
             return run_scores(args.scores, args.games, args.ply, args.seed, args.out, args.chunk,
-                              workers=args.workers)
+                              workers=args.workers, limit=args.limit, downgrade=args.downgrade)
         from games.g2048 import kernels as B
         from games.g2048.learner import NTupleLearner
         from games.g2048.search import Expectimax
@@ -202,15 +205,16 @@ def scores_summary(scores, maxexp, label: str) -> str:
 _SCORER: dict[str, Any] = {}
 
 
-def _scorer_init(model: str, ply: int, cache_bits: int, net: Any = None) -> None:
+def _scorer_init(model: str, ply: int, cache_bits: int, net: Any = None, limit: str | None = None,
+                 downgrade: int = 0) -> None:
     """A scores worker process (or this one, given the loaded ``net``): load the model once and
     compile the search outside the timing."""
     from games.g2048.model import load_model
     from games.g2048.search import Expectimax
     if net is None:
         net, _ = load_model(model)
-    ex = Expectimax(net, ply=ply, cache_bits=cache_bits)
-    ex.play(1, 12345)
+    ex = Expectimax(net, ply=ply, cache_bits=cache_bits, limit=limit, downgrade=downgrade)
+    ex.play(1 if ply <= 3 else 0, 12345)   # deeper: compile only (one game would take minutes)
     ex.reset()
     _SCORER["ex"] = ex
 
@@ -241,7 +245,8 @@ def _in_order(pool, todo, window: int):
 
 
 def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,
-               cache_bits: int = 22, stdout=None, workers: int = 1) -> int:
+               cache_bits: int = 22, stdout=None, workers: int = 1, limit: str | None = None,
+               downgrade: int = 0) -> int:
     """``tdplay bench 2048 --scores MODEL --games N --ply P``: N games inside numba, in chunks of ``chunk``
     games seeded ``seed * 1_000_003 + chunk number``; with ``out`` each chunk is appended to a JSONL file
     and a rerun continues from it (the same seed, ply and chunk size give the same games). ``workers``
@@ -253,17 +258,21 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     f = stdout or sys.stdout
     if games < 1:
         raise TdplayError("--games must be at least 1")
-    if ply not in (1, 2, 3):
-        raise TdplayError(f"--ply must be 1, 2 or 3, got {ply}")
+    from games.g2048.search import MAX_PLY, depth_limits
+    if not 1 <= ply <= MAX_PLY:
+        raise TdplayError(f"--ply must be 1..{MAX_PLY}, got {ply}")
+    depth_limits(limit, ply)
     if workers < 1:
         raise TdplayError(f"--workers must be at least 1, got {workers}")
     if chunk < 0:
         raise TdplayError(f"--chunk must be at least 0 (0: the default), got {chunk}")
     if out:
         out_file(out)   # a folder, or a file in the way of its folder, before any work
-    chunk = chunk or {1: 100, 2: 10, 3: 2}[ply]
+    chunk = chunk or {1: 100, 2: 10, 3: 2}.get(ply, 1)
     net, meta = load_model(model)        # refuse a bad file before starting any worker
     header = {"type": "header", "model": os.path.abspath(model), "ply": ply, "seed": seed, "chunk": chunk}
+    if limit or downgrade:               # files of plain fixed-depth runs keep their old header
+        header.update(limit=limit or "", downgrade=downgrade)
     rows = resume_log(out, header, "scores file", "run", lambda row, i: row.get("chunk") == i)
     if rows:
         print(f"resuming {out}: {sum(len(r['scores']) for r in rows)} games already played", file=f)
@@ -275,10 +284,10 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     if workers > 1 and len(starts) > 1:
         net = None                       # each worker loads its own copy
         from eval.tournament import spawn_pool
-        pool = spawn_pool(workers, _scorer_init, (model, ply, cache_bits))
+        pool = spawn_pool(workers, _scorer_init, (model, ply, cache_bits, None, limit, downgrade))
         [x.result() for x in [pool.submit(_scorer_ready) for _ in range(2 * workers)]]  # warm-ups done
     else:
-        _scorer_init(model, ply, cache_bits, net)
+        _scorer_init(model, ply, cache_bits, net, limit, downgrade)
     t_wall, cpu, moves = time.perf_counter(), 0.0, 0
     last = t_wall
     interrupted = False
@@ -309,7 +318,8 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     dw = time.perf_counter() - t_wall
     sc = np.concatenate([r["scores"] for r in rows])[:games]
     me = np.concatenate([r["maxexp"] for r in rows])[:games]
-    label = f"{os.path.basename(model)} ({meta.get('encoder', '?')}) at {ply}-ply"
+    label = f"{os.path.basename(model)} ({meta.get('encoder', '?')}) at {ply}-ply" + (
+        f", limit {limit}" if limit else "") + (f", downgrade from {downgrade}" if downgrade else "")
     print(scores_summary(sc, me, label), file=f)
     speed = (f"{moves / max(dw, 1e-9):,.0f} moves/s wall ({workers} worker{'s' * (workers > 1)}), "
              f"{moves / max(cpu, 1e-9):,.0f} per CPU second" if moves else "no new games played")

@@ -81,7 +81,7 @@ def test_expectimax_ply3_on_one_board(game, trained):
 
 def test_expectimax_bad_params(trained):
     with pytest.raises(TdplayError, match="ply"):
-        Expectimax(trained[0].net, ply=4)
+        Expectimax(trained[0].net, ply=7)
 
 
 def test_ntuple_agent_via_registry_plays_legal_moves(game, trained):
@@ -176,3 +176,75 @@ def test_bench_command_quick(capsys):
 def test_net_refuses_wrong_weight_shape():
     with pytest.raises(TdplayError, match="shape"):
         NTupleNet(SMALL, weights=np.zeros(5, np.float32))
+
+
+def test_deeper_plies_match_slow_python_on_a_crowded_board(game, trained):
+    """Ply 4 (one generated layer more than the old search had) against the obvious recursion."""
+    L, _ = trained
+    s = game.from_text("2 4 8 16\n4 8 16 32\n8 16 32 . \n4 2 . 2")
+    want = slow_expectimax(game, L.net, s, 4)
+    got = Expectimax(L.net, ply=4).scores(s.board)
+    for m, v in want.items():
+        assert got[m] == pytest.approx(v, rel=1e-9, abs=1e-6)
+
+
+def test_the_search_layers_file_is_current():
+    from pathlib import Path
+
+    from games.g2048.search import generate_search_layers
+    path = Path(__file__).resolve().parents[1] / "games" / "g2048" / "_search_layers.py"
+    assert path.read_text() == generate_search_layers(), "regenerate games/g2048/_search_layers.py"
+
+
+def test_depth_by_empty_cells_picks_the_depth_of_the_roots_empty_count(game, trained):
+    from games.g2048.search import depth_limits
+    L, _ = trained
+    s = game.from_text("2 4 8 16\n4 8 16 2\n2 . 4 .\n. . 2 .")     # 5 empty cells
+    assert list(depth_limits("333332", 1)[:7]) == [3, 3, 3, 3, 3, 2, 2]
+    assert list(depth_limits("3/3/2", 1)) == [3, 3] + [2] * 14
+    deep = Expectimax(L.net, ply=1, limit="333333").scores(s.board)     # 5 empty -> 3 plies
+    assert deep == Expectimax(L.net, ply=3).scores(s.board)
+    shallow = Expectimax(L.net, ply=3, limit="333332").scores(s.board)  # 5 empty -> 2 plies
+    assert shallow == Expectimax(L.net, ply=2).scores(s.board) and shallow != deep
+    for bad in ("7", "x", "", "3" * 17):
+        if bad:
+            with pytest.raises(TdplayError, match="limit"):
+                depth_limits(bad, 1)
+
+
+def test_downgrading_halves_the_tiles_above_the_highest_gap():
+    from games.g2048.search import downgrade
+    board = lambda exps: sum(e << (4 * i) for i, e in enumerate(exps))
+    # 32768 (15), 16384 (14), 4096 (12): 8192 (13) is missing, so 14 and 15 come down by one
+    b = board([15, 14, 12, 3, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+    assert downgrade(np.uint64(b), 32768) == board([14, 13, 12, 3, 1] + [0] * 11)
+    assert downgrade(np.uint64(b), 0) == b                      # off
+    assert downgrade(np.uint64(b), 1 << 17) == b                # below the threshold
+    full = board(list(range(15, 0, -1)) + [0])                  # every exponent present: nothing to do
+    assert downgrade(np.uint64(full), 32768) == full
+
+
+def test_timed_search_deepens_within_its_time(trained):
+    import time
+    L, _ = trained
+    ex = Expectimax(L.net, ply=6)
+    b = int(B.random_boards_kernel(50, 3, B.TABLES)[-1])
+    ex.best_move_timed(b, 0.01)                                  # compiled outside the timing
+    t = time.perf_counter()
+    m, depth = ex.best_move_timed(b, 0.2)
+    assert time.perf_counter() - t < 1.5 and 1 <= depth <= 6 and 0 <= m < 4
+    ex.reset()
+    assert ex.best_move_timed(b, 5.0)[1] >= depth
+
+
+def test_ntuple_agent_takes_limit_downgrade_and_time(game, trained):
+    _, path = trained
+    agent = load_agent(game, f"ntuple:model={path},ply=4,limit=4443,downgrade=32768,time=0.05")
+    assert agent.time_s == 0.05 and agent.search.downgrade == 32768 and list(agent.search.limit[:4]) == [4, 4, 4, 3]
+    rng = np.random.default_rng(0)
+    agent.reset(game, 0, rng)
+    s = game.new_initial_state(rng)
+    assert agent.act(s) in game.legal_moves(s) and agent.depths
+    for spec in (f"ntuple:model={path},ply=7", f"ntuple:model={path},limit=9", f"ntuple:model={path},time=-1"):
+        with pytest.raises(TdplayError):
+            load_agent(game, spec)

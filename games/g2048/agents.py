@@ -1,4 +1,4 @@
-"""2048 agents: ``ntuple:model=PATH,ply=1|2|3`` and ``heuristic``.
+"""2048 agents: ``ntuple:model=PATH,ply=1..6[,limit=555544443][,downgrade=32768][,time=S]`` and ``heuristic``.
 
 - ``make_ntuple_agent(game, model, ply="1", cache_bits="20")`` loads a model written by
   ``NTupleLearner.save_model`` and plays by expectimax (see ``games.g2048.search`` for "ply").
@@ -19,7 +19,7 @@ from games.g2048 import kernels as B
 from games.g2048.game import G2048State
 from games.g2048.model import load_model
 from games.g2048.ntuple import NTupleNet
-from games.g2048.search import Expectimax
+from games.g2048.search import MAX_PLY, Expectimax, depth_limits
 
 
 def _check_game(game: Any) -> None:
@@ -36,17 +36,23 @@ def _state(state: Any) -> G2048State:
 class NTupleAgent:
     """Expectimax over an n-tuple net (ply 1 = greedy over afterstates)."""
 
-    def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 20, name: str | None = None):
-        self.search = Expectimax(net, ply=ply, cache_bits=cache_bits)
-        self.net, self.ply = net, int(ply)
+    def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 20, name: str | None = None,
+                 limit: str | None = None, downgrade: int = 0, time_s: float = 0.0):
+        self.search = Expectimax(net, ply=ply, cache_bits=cache_bits, limit=limit, downgrade=downgrade)
+        self.net, self.ply, self.time_s = net, int(ply), float(time_s)
         self.name = name or f"ntuple({net.feature_name},ply={ply})"
+        self.depths: list[int] = []      # with a time limit: the depth each move reached
 
     def reset(self, game: Any, player: int, rng: np.random.Generator) -> None:
         self.search.reset()
 
     def act(self, state: Any) -> int:
         s = _state(state)
-        m = self.search.best_move(s.board)
+        if self.time_s > 0:
+            m, depth = self.search.best_move_timed(s.board, self.time_s)
+            self.depths.append(depth)
+        else:
+            m = self.search.best_move(s.board)
         if m < 0:
             raise IllegalMoveError("no legal move: the game is over")
         return m
@@ -92,15 +98,23 @@ class HeuristicAgent:
 
 
 @typed_params("agent ntuple")
-def make_ntuple_agent(game: Any, model: str | None = None, ply: int = 1, cache_bits: int = 20) -> NTupleAgent:
+def make_ntuple_agent(game: Any, model: str | None = None, ply: int = 1, cache_bits: int = 20, limit: str = "",
+                      downgrade: int = 0, time: float = 0.0) -> NTupleAgent:
+    """``ply`` up to MAX_PLY (with ``time`` the deepest ply tried); ``limit`` the depth per number of
+    empty cells (``555544443``); ``downgrade`` the tile sum from which tiles are downgraded (32768);
+    ``time`` seconds per move by iterative deepening (0: fixed depth)."""
     _check_game(game)
     path = model
     if not path:
         raise TdplayError("agent ntuple: model=PATH is required (a file written by the 2048 learner)")
-    if ply not in (1, 2, 3):
-        raise TdplayError(f"agent ntuple: ply must be 1, 2 or 3, got {ply}")
+    if not 1 <= ply <= MAX_PLY:
+        raise TdplayError(f"agent ntuple: ply must be 1..{MAX_PLY}, got {ply}")
+    if time < 0:
+        raise TdplayError(f"agent ntuple: time must be >= 0 seconds, got {time}")
+    depth_limits(limit, ply)            # a bad limit is refused before the model is read
     net, _ = load_model(path)
-    return NTupleAgent(net, ply=ply, cache_bits=cache_bits, name=f"ntuple(ply={ply})")
+    return NTupleAgent(net, ply=ply, cache_bits=cache_bits, name=f"ntuple(ply={ply})", limit=limit or None,
+                       downgrade=downgrade, time_s=time)
 
 
 @typed_params("agent heuristic")
