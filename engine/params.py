@@ -282,3 +282,10 @@ def current_names(config: Mapping[str, Any]) -> dict[str, Any]:
             continue                      # both names saved: the current one wins
         out[new] = value
     return out
+
+
+def coerce_settings(factory: Callable[..., Any], settings: Mapping[str, Any]) -> dict[str, Any]:
+    """A learner's ``--set key=value`` settings typed by ``factory``'s signature (``bind``): one line for an
+    unknown setting, listing the known ones, or for a value of the wrong type."""
+    game = getattr(factory, "game_name", "")
+    return bind(factory, settings, f"{game} learner setting".strip())

@@ -179,7 +179,7 @@ def test_td0_mirror_learner_and_start_from(tmp_path):
     for L in (a, b, plain):
         L.play_episodes(60, seed=9)
     assert np.array_equal(a.W1, b.W1) and not np.array_equal(a.W1, plain.W1)
-    assert a.config()["mirror"] is True and a.config()["lambda"] == 0.0
+    assert a.config()["mirror"] is True and a.config()["lam"] == 0.0
     # a run can start from a model file's weights (the game counter, hence alpha, starts at 0)
     path = tmp_path / "start.pt"
     a.save_model(str(path))

@@ -8,14 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from engine.learner import EpisodeStats, Learner  # noqa: F401  (here for older imports)
-
-
-def coerce_settings(factory: Any, settings: dict[str, Any]) -> dict[str, Any]:
-    """``--set key=value`` settings typed by ``factory``'s signature (``engine.params.bind``: one line for an
-    unknown setting, listing the known ones, or for a value of the wrong type)."""
-    from engine.params import bind
-    game = getattr(factory, "game_name", "")
-    return bind(factory, settings, f"{game} learner setting".strip())
+from engine.params import coerce_settings  # noqa: F401  (lives with the one parser; here for older imports)
 
 
 def learner_settings(factory: Any) -> tuple[list[tuple[str, Any, str]], str | None]:

@@ -147,5 +147,5 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
 
     example: tdplay train backgammon --games 20000 --set lam=0 --out runs/bg-td0 --eval-every 5000
     """
-    from training.learner import coerce_settings
+    from engine.params import coerce_settings
     return BackgammonTDLearner(**coerce_settings(BackgammonTDLearner, settings)), dict(TRAIN_DEFAULTS)

@@ -438,5 +438,5 @@ def make_learner(game, **settings: str) -> tuple[CheckersTDLearner, dict[str, An
 
     example: tdplay train checkers --games 2000 --set depth=2 --out runs/checkers --eval-every 500
     """
-    from training.learner import coerce_settings
+    from engine.params import coerce_settings
     return CheckersTDLearner(game, **coerce_settings(CheckersTDLearner, settings)), dict(TRAIN_DEFAULTS)

@@ -676,5 +676,5 @@ def make_learner(game: Any = None, **settings: str) -> tuple[NTupleLearner, dict
 
     example: tdplay train 2048 --games 100000 --set patterns=4x6patt --out runs/2048
     """
-    from training.learner import coerce_settings
+    from engine.params import coerce_settings
     return NTupleLearner(**coerce_settings(NTupleLearner, settings)), dict(TRAIN_DEFAULTS)
