@@ -19,7 +19,7 @@ from importlib.metadata import entry_points
 from typing import Any, Callable
 
 from engine.game import Game, TdplayError
-from engine.params import Spec, bind, coerce, expected, parse_spec
+from engine.params import Spec, bind, coerce, expected, parse_spec, split_items
 
 __all__ = ["Params", "Spec", "agent_kinds", "environment_names", "game_names", "game_spec", "load_agent",
            "load_game", "parse_spec", "register_agent", "register_game", "strip_label"]
@@ -130,7 +130,7 @@ def load_agent(game: Game, spec: str) -> Any:
         _AGENTS[kind] = _resolve(_AGENT_PATHS[kind])
     # a factory may name the key of a leading bare word: ``openspiel:mcts,sims=50`` = ``bot=mcts,...``
     positional = getattr(_AGENTS.get(kind), "spec_positional", None)
-    first = rest.split(",", 1)[0].strip()
+    first = split_items(rest, "agent spec")[0].strip()
     kind, params = parse_spec(f"{kind}:{positional}={rest.strip()}" if positional and first and "=" not in first
                               else spec)
     if kind not in _AGENTS:
