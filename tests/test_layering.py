@@ -73,20 +73,10 @@ def _project_module(name: str) -> str | None:
     return None
 
 
-# a games' learner factory still types its ``--set`` settings with training's ``coerce_settings``,
-# imported inside the factory, until that parser lives in the engine; nothing else is let through
-PENDING = {"training.learner", "training.learner.coerce_settings"}
-
-
-def _pending(module: str, name: str, top: bool) -> bool:
-    return module.startswith("games.") and module.endswith(".learner") and not top and name in PENDING
-
-
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_a_layer_imports_nothing_above_it(package):
     wrong = sorted({f"{m} imports {name}" for m, imports in IMPORTS.items() if m.split(".")[0] == package
-                    for name, top in imports if name.split(".")[0] in FORBIDDEN[package]
-                    and not _pending(m, name, top)})
+                    for name, _ in imports if name.split(".")[0] in FORBIDDEN[package]})
     assert not wrong, "\n".join(wrong)
 
 
