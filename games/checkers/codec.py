@@ -12,7 +12,7 @@ from __future__ import annotations
 from engine.adapters.codec import CodecBase
 from engine.game import IllegalMoveError
 
-from . import kernels as bitboard as bb
+from . import kernels as bb
 from .game import Checkers, CheckersState, Move
 
 NUM_ACTIONS = 128

@@ -10,7 +10,7 @@ from __future__ import annotations
 from engine.adapters.codec import CodecBase
 from engine.game import IllegalMoveError
 
-from . import kernels as board as B
+from . import kernels as B
 from .game import G2048, G2048State
 
 NUM_ACTIONS = 4
