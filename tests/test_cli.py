@@ -57,13 +57,13 @@ def test_random_walk_experiment_command(tmp_path):
 
 def test_command_table_is_complete():
     assert set(COMMANDS) == {"train", "play", "arena", "replay", "bench", "perft", "moves", "experiment", "demo",
-                             "warmup"}
+                             "warmup", "convert"}
 
 
 @pytest.mark.parametrize("args", [["bench", "checkers"], ["perft", "checkers"], ["moves", "checkers"],
                                   ["moves", "backgammon"], ["moves", "2048"], ["bench", "2048"],
                                   ["bench", "backgammon"], ["play", "2048"], ["play", "checkers"],
-                                  ["play", "backgammon"]])
+                                  ["play", "backgammon"], ["convert", "2048"]])
 def test_game_subcommands_have_help_with_an_example_and_a_seed(args):
     r = run(*args, "--help")
     assert r.returncode == 0, r.stderr

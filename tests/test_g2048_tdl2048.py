@@ -13,6 +13,7 @@ import pytest
 from engine.game import TdplayError
 from engine.registry import load_agent, load_game
 from games.g2048 import tdl2048
+from games.g2048.versus_tdl2048 import side_by_side
 from games.g2048.model import load_model, save_model
 from games.g2048.ntuple import NTupleNet
 
@@ -123,10 +124,10 @@ def test_side_by_side_runs_both_and_reports_the_ratio(tmp_path, capsys):
     ours.chmod(ours.stat().st_mode | stat.S_IEXEC)
     npz = str(tmp_path / "m.npz")
     save_model(npz, small_net())
-    rows = tdl2048.side_by_side(npz, str(fake), games=5, ply=1, seed=7, rounds=2, tdplay_argv=[str(ours)])
+    rows = side_by_side(npz, str(fake), games=5, ply=1, seed=7, rounds=2, tdplay_argv=[str(ours)])
     assert [r["seed"] for r in rows] == [7, 8]
     assert all(r["tdl2048_average"] == 1234 and r["tdplay_average"] == 1500 for r in rows)
     assert all(r["tdplay_cpu_s"] >= 0 and r["tdl2048_cpu_s"] >= 0 for r in rows)
     assert "the CPU" in capsys.readouterr().out
     with pytest.raises(TdplayError, match="not an executable"):
-        tdl2048.side_by_side(npz, str(tmp_path / "missing"), 5, 1, 0, 1, [str(ours)])
+        side_by_side(npz, str(tmp_path / "missing"), 5, 1, 0, 1, [str(ours)])

@@ -27,6 +27,7 @@ import numpy as np
 
 from engine.game import TdplayError
 from games.g2048.ntuple import NTupleNet, feature_name, parse_patterns
+from games.g2048.tdl2048 import is_tdl2048_file, load_net
 
 FORMAT = "tdplay-ntuple"
 VERSION = 1
@@ -70,7 +71,6 @@ def _tdl2048_meta(net: NTupleNet) -> dict[str, Any]:
 
 
 def read_meta(path: str) -> dict[str, Any]:
-    from games.g2048.tdl2048 import is_tdl2048_file, load_net
     if is_tdl2048_file(os.fspath(path)):
         return _tdl2048_meta(load_net(path))
     return _open(path)[0]
@@ -105,7 +105,6 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
 
 def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet, dict[str, Any]]:
     """The network and its metadata; ``expect_encoder`` (e.g. ``ntuple_4x6patt_v1``) is checked if given."""
-    from games.g2048.tdl2048 import is_tdl2048_file, load_net
     if is_tdl2048_file(os.fspath(path)):
         net = load_net(path)
         if expect_encoder is not None and net.feature_name != expect_encoder:
