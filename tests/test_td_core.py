@@ -128,9 +128,10 @@ def test_schedules():
 # ---- the games' schedules ------------------------------------------------------------------
 def test_backgammon_schedule_is_halflife_with_a_floor():
     from games.backgammon.learner import BackgammonTDLearner
-    lr = BackgammonTDLearner(hidden=2, alpha=0.2, alpha_halflife=50, alpha_min=0.03)
-    for g in (0, 1, 37, 50, 120, 10**5):
-        assert lr.alpha(g) == schedules.halflife(0.2, g, 50, floor=0.03)
+    for halflife in (50, 0):                      # 0: constant, as the checkers learner reads it
+        lr = BackgammonTDLearner(hidden=2, alpha=0.2, alpha_halflife=halflife, alpha_min=0.03)
+        for g in (0, 1, 37, 50, 120, 10**5):
+            assert lr.alpha(g) == schedules.halflife(0.2, g, halflife, floor=0.03)
 
 
 def test_checkers_schedule_is_halflife_without_a_floor():

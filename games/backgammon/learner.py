@@ -64,6 +64,8 @@ class BackgammonTDLearner:
 
     def alpha(self, game_index: int | None = None) -> float:
         g = self.games if game_index is None else game_index
+        if self.alpha_halflife <= 0:           # no decay, as the checkers learner reads 0
+            return self.alpha0
         return max(self.alpha_min, self.alpha0 * 0.5 ** (g / self.alpha_halflife))
 
     def config(self) -> dict[str, Any]:
@@ -137,7 +139,7 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         hidden: hidden units of the 198-H-5 sigmoid net
         alpha: initial step size; it halves every alpha_halflife games down to alpha_min
         lam: trace decay lambda of online TD(lambda) (0: the trace-free TD(0) step, about 1.4x faster)
-        alpha_halflife: games over which the step size halves
+        alpha_halflife: games over which the step size halves (0: constant)
         alpha_min: the floor of the step-size schedule
         epsilon: probability of a random play in self-play (0: greedy, as TD-Gammon)
         init_seed: seed of the initial random weights
