@@ -106,6 +106,24 @@ class GameBase:
     # method, where a game has one, builds its hand-written evaluation as the ``heuristic`` agent.
     record_formats: tuple[str, ...] = ()
 
+    def commands(self) -> dict[str, Any]:
+        """The game's own subcommands (``tdplay WORD GAME ...``: perft, moves, bench, convert), word ->
+        ``engine.commands.GameCommand``; ``tdplay WORD --help`` lists the games that have WORD. Default:
+        none. A game imports its command module here, lazily, so that loading the game stays cheap."""
+        return {}
+
+    def terminal(self) -> Any:
+        """The game's hooks for ``tdplay play GAME`` (an ``engine.terminal.TerminalPlay``: its options,
+        board, prompt words, chance entry, result lines), run by the one terminal play loop; default
+        None: the generic loop with ``HumanAgent``'s words."""
+        return None
+
+    def demo(self, games: int | None, seed: int, services: Any) -> bool:
+        """``tdplay demo``'s part for this game: short matches of its shipped agents (and any training)
+        through the arena and trainer in ``services`` (engine.commands.Services); ``games`` None means
+        the game's own default. Returns whether it showed anything; default: nothing to show."""
+        return False
+
     def move_reward(self, s: State, m: Move) -> float:
         return 0.0
 

@@ -6,17 +6,12 @@ Every subcommand has ``--help`` with an example and ``--seed``, and exits non-ze
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 from typing import Callable, Sequence
 
 from engine.game import TdplayError
-from scripts.inputs import COUNT, SEED, at_least, out_dir, out_file, seconds
-
-GAME_COMMANDS = {"backgammon": "scripts.backgammon_commands", "checkers": "scripts.checkers_commands",
-                 "2048": "scripts.g2048_commands"}
-
+from engine.inputs import COUNT, SEED, at_least, out_dir, out_file, seconds
 
 class CliError(TdplayError):
     pass
@@ -55,7 +50,7 @@ def game_arg(text: str) -> tuple[str, dict]:
     return game_spec(text)
 
 
-def _with_game_params(command: Callable[..., int], game: str, name: str, params: dict) -> Callable[[list[str]], int]:
+def _bound(command: Callable[..., int], game: str, name: str, params: dict) -> Callable[[list[str]], int]:
     """A game's own subcommand, handed the game parameters given with its name (if it takes them)."""
     import inspect
     if not params:
@@ -65,17 +60,53 @@ def _with_game_params(command: Callable[..., int], game: str, name: str, params:
     return lambda argv: command(argv, game_params=params)
 
 
-def game_commands(game: str) -> dict[str, Callable[[list[str]], int]]:
-    """The game-specific subcommands (moves, perft, bench, play ...) a game module ships, if any."""
-    module = GAME_COMMANDS.get(game)
-    if module is None:
-        return {}
-    try:
-        return importlib.import_module(module).COMMANDS
-    except ModuleNotFoundError as e:
-        if e.name and (e.name == module or module.startswith(e.name)):
-            return {}
-        raise
+def _with_services(command: Callable[..., int]) -> Callable[..., int]:
+    """``command`` handed the services of the layers above the games if it asks for them (engine.commands)."""
+    import functools
+    import inspect
+    if "services" not in inspect.signature(command).parameters:
+        return command
+
+    @functools.wraps(command)
+    def run(argv: list[str], **keywords) -> int:
+        return command(argv, services=services(), **keywords)
+    return run
+
+
+def services():
+    """What a game's command may use from eval (engine.commands.Services)."""
+    from engine.commands import Services
+    from eval.arena import resume_log
+    from eval.evaluation import evaluate_agent
+    from eval.stats import mean_ci
+    from eval.tournament import Tournament, TournamentConfig
+    from eval.workers import close_pool, spawn_pool
+
+    def tournament(game, progress=None, players=None, **config):
+        return Tournament(game, TournamentConfig(**config), progress=progress, players=players)
+
+    def trainer(game, learner, on_chunk=None, seconds=None, **config):
+        from training.trainer import SelfPlayTrainer, TrainConfig
+        return SelfPlayTrainer(game, learner, TrainConfig(**config), evaluation=evaluate_agent, on_chunk=on_chunk,
+                               seconds=seconds)
+
+    return Services(tournament=tournament, resume_log=resume_log, process_pool=spawn_pool, close_pool=close_pool,
+                    mean_ci=mean_ci, trainer=trainer)
+
+
+def game_commands(game: str) -> dict[str, Callable[..., int]]:
+    """The subcommands (moves, perft, bench, convert ...) the game declares (``Game.commands``), and
+    ``play``, which every game has (the one terminal loop, scripts.play)."""
+    from engine.registry import load_game
+    from scripts.play import play_command
+    commands = {word: _with_services(command) for word, command in load_game(game).commands().items()}
+    commands["play"] = lambda argv, game_params=None, **io: play_command(game, argv, game_params=game_params, **io)
+    return commands
+
+
+def games_with(command: str) -> list[str]:
+    from engine.registry import game_names
+    return [g for g in game_names() if command in game_commands(g)]
 
 
 def help_of(command: Callable[[list[str]], int], argv: Sequence[str] = ("--help",)) -> str:
@@ -109,7 +140,7 @@ def help_examples(text: str) -> list[str]:
 
 def _dispatch(command: str, argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
-        games = [g for g in GAME_COMMANDS if command in game_commands(g)]
+        games = games_with(command)
         extra = " (or 'all')" if command == "bench" else ""
         examples = [e for g in games for e in help_examples(help_of(game_commands(g)[command]))[:1]]
         print(f"usage: tdplay {command} GAME{extra} [options]\n\ngames with '{command}': {', '.join(games) or 'none yet'}\n"
@@ -119,16 +150,15 @@ def _dispatch(command: str, argv: list[str]) -> int:
     game, rest = argv[0].partition(":")[0].strip(), argv[1:]
     if command == "bench" and game == "all":
         status = 0
-        for name in GAME_COMMANDS:
-            if "bench" in game_commands(name):
-                print(f"== {name}", flush=True)
-                status |= int(game_commands(name)["bench"](rest) or 0)
+        for name in games_with("bench"):
+            print(f"== {name}", flush=True)
+            status |= int(_bound(game_commands(name)["bench"], name, "bench", {})(rest) or 0)
         return status
     game, params = game_arg(argv[0])
     cmds = game_commands(game)
     if command not in cmds:
         raise CliError(f"'tdplay {command}' is not available for {game}")
-    return int(_with_game_params(cmds[command], game, command, params)(rest) or 0)
+    return int(_bound(cmds[command], game, command, params)(rest) or 0)
 
 
 def _stop_like_ctrl_c() -> None:
@@ -242,38 +272,34 @@ def _learner_factory(game: str):
 
 
 def _play_help() -> str:
-    """What each game's own ``tdplay play GAME`` takes, read from its --help (so it cannot drift)."""
+    """What each game's ``tdplay play GAME`` takes, read from its --help (so it cannot drift)."""
     import re
+    from engine.registry import game_names
+    from scripts.play import play_command
     lines = []
-    for game in GAME_COMMANDS:
-        play = game_commands(game).get("play")
-        if play is None:
-            continue
-        invocations = [ln.strip().split("  ")[0] for ln in help_of(play).splitlines() if ln.startswith("  -")]
+    for game in game_names():
+        page = help_of(lambda argv: play_command(game, argv))
+        invocations = [ln.strip().split("  ")[0] for ln in page.splitlines() if ln.startswith("  -")]
         names = [o for o in dict.fromkeys(re.findall(r"--[a-z][a-z-]*", " ".join(invocations))) if o != "--help"]
         lines.append(f"  {game:<11} {' '.join(names)}")
     if not lines:
         return ""
-    return ("every game has its own play command with its own options; 'tdplay play GAME --help' shows them:\n"
+    return ("every game has its own play options; 'tdplay play GAME --help' shows them:\n"
             + "\n".join(lines) + "\n\n")
 
 
 def cmd_play(argv: list[str]) -> int:
-    name = argv[0].partition(":")[0].strip() if argv else ""
-    if argv and argv[0] not in ("-h", "--help") and "play" in game_commands(name):
+    from scripts.play import play_command
+    if argv and not argv[0].startswith("-"):
         name, params = game_arg(argv[0])
-        return int(_with_game_params(game_commands(name)["play"], name, "play", params)(argv[1:]) or 0)
-    p = parser("tdplay play", "Play a game against an agent in the terminal.",
+        return play_command(name, argv[1:], game_params=params)
+    p = parser("tdplay play", "Play a game against an agent in the terminal (one loop for every game; each game\n"
+               "adds its own options, prompt words and board).",
                "tdplay play checkers --agent alphabeta:depth=6 --seat 0", _play_help())
     p.add_argument("game", help="GAME or GAME:key=value,... (game parameters)")
-    p.add_argument("--agent", default="random", help="the opponent's agent spec")
-    p.add_argument("--seat", type=int, choices=(0, 1), default=0, help="your seat (0 moves first)")
-    p.add_argument("--hint", help="agent spec used for 'hint' (default: the opponent)")
-    p.add_argument("--seed", type=SEED, default=None)
-    a = p.parse_args(argv)
+    a, rest = p.parse_known_args(argv)
     name, params = game_arg(a.game)
-    from scripts.play import play_terminal
-    return play_terminal(name, a.agent, a.seat, a.hint, a.seed, game_params=params)
+    return play_command(name, [x for x in argv if x != a.game], game_params=params)
 
 
 def cmd_arena(argv: list[str]) -> int:
@@ -368,7 +394,7 @@ def cmd_demo(argv: list[str]) -> int:
     if a.games is not None and a.games < 1:
         raise CliError(f"--games must be at least 1, got {a.games}")
     from scripts.demo import run_demo
-    return run_demo(a.games, a.seed, GAME_COMMANDS)
+    return run_demo(a.games, a.seed, services())
 
 
 def cmd_warmup(argv: list[str]) -> int:

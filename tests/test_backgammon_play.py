@@ -13,7 +13,10 @@ import pytest
 pytest.importorskip("torch")
 
 from engine.game import TdplayError  # noqa: E402
-from scripts import backgammon_commands as bc  # noqa: E402
+from games.backgammon.strength import demo, run_strength  # noqa: E402
+from games.backgammon.terminal import parse_dice  # noqa: E402
+from scripts.cli import services  # noqa: E402
+from scripts.play import play_command  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 TDPLAY = str(Path(sys.executable).parent / "tdplay")
@@ -32,16 +35,16 @@ def model(tmp_path_factory):
 
 def _play(argv, text):
     out = io.StringIO()
-    rc = bc.cmd_play(argv, stdin=io.StringIO(text), stdout=out)
+    rc = play_command("backgammon", argv, stdin=io.StringIO(text), stdout=out)
     return rc, out.getvalue()
 
 
 def test_parse_dice():
     for t in ("31", "3 1", "3-1", " 3,1 ", "3/1"):
-        assert bc.parse_dice(t) == (3, 1)
+        assert parse_dice(t) == (3, 1)
     for bad in ("", "7", "70", "3", "abc", "3-1-2", "0 1", "66 6"):
         with pytest.raises(TdplayError):
-            bc.parse_dice(bad)
+            parse_dice(bad)
 
 
 def test_commands_garbage_hint_coach_quit(model):
@@ -87,10 +90,10 @@ def test_non_td_agent_hint_says_why():
 
 def test_bad_agent_and_missing_default_model(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    assert bc.cmd_play([], stdin=io.StringIO(""), stdout=io.StringIO()) == 2
+    assert play_command("backgammon", [], stdin=io.StringIO(""), stdout=io.StringIO()) == 2
     err = capsys.readouterr().err
     assert "no trained model at models/backgammon/model.pt" in err and "--agent" in err
-    assert bc.cmd_play(["--agent", "nosuch"], stdin=io.StringIO(""), stdout=io.StringIO()) == 2
+    assert play_command("backgammon", ["--agent", "nosuch"], stdin=io.StringIO(""), stdout=io.StringIO()) == 2
 
 
 def test_subprocess_play(model, tmp_path):
@@ -108,29 +111,29 @@ def test_subprocess_play(model, tmp_path):
 
 def test_strength_tool(model):
     out = io.StringIO()
-    assert bc.run_strength(model, 4, 1, "random", seed=3, stdout=out) == 0
+    assert run_strength(model, 4, 1, "random", seed=3, stdout=out, services=services()) == 0
     text = out.getvalue()
     assert "points per game" in text and "95% CI" in text and "gammon" in text and "4 games" in text
     with pytest.raises(TdplayError):
-        bc.run_strength(model, 1, 1, "random")
+        run_strength(model, 1, 1, "random", services=services())
 
 
 def test_strength_tool_resumes_from_its_results_folder(model, tmp_path):
     from eval.tournament import RESULTS, read_results
     first, again = io.StringIO(), io.StringIO()
-    bc.run_strength(model, 4, 1, "random", seed=3, out=str(tmp_path), stdout=first)
-    bc.run_strength(model, 6, 1, "random", seed=3, out=str(tmp_path), stdout=again)
+    run_strength(model, 4, 1, "random", seed=3, out=str(tmp_path), stdout=first, services=services())
+    run_strength(model, 6, 1, "random", seed=3, out=str(tmp_path), stdout=again, services=services())
     _, recs = read_results(str(tmp_path / RESULTS))
     assert sorted(r["index"] for r in recs) == list(range(6))     # 4 kept, 2 played
     assert "2/2 games" in again.getvalue() and "6 games" in again.getvalue()
     straight = io.StringIO()
-    bc.run_strength(model, 6, 1, "random", seed=3, stdout=straight)
+    run_strength(model, 6, 1, "random", seed=3, stdout=straight, services=services())
     assert straight.getvalue().splitlines()[-5:-1] == again.getvalue().splitlines()[-5:-1]
 
 
 def test_demo_without_model(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    bc.demo(4, 0)
+    demo(4, 0, services())
     assert "is missing" in capsys.readouterr().out
 
 
@@ -139,6 +142,6 @@ def test_demo_with_model(model, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     os.makedirs("models/backgammon")
     os.symlink(model, "models/backgammon/model.pt")
-    bc.demo(4, 0)
+    demo(4, 0, services())
     out = capsys.readouterr().out
     assert "ply=1" in out and "ply=2" in out and "pubeval" in out

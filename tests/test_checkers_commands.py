@@ -1,7 +1,9 @@
 """The checkers CLI commands: perft / moves / bench (quick) and one-line errors."""
 from __future__ import annotations
 
-from scripts.checkers_commands import COMMANDS
+from scripts.cli import game_commands
+
+COMMANDS = game_commands("checkers")
 
 
 def test_perft_command(capsys):

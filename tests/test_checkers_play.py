@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from scripts.checkers_commands import COMMANDS, demo
+from games.checkers.demo import demo
+from scripts.cli import game_commands, services
+
+COMMANDS = game_commands("checkers")
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,7 +85,7 @@ def test_play_subprocess_and_errors():
 
 
 def test_demo_runs(capsys):
-    demo(2, 0)
+    demo(2, 0, services())
     out = capsys.readouterr().out
     assert "1 ACF three-move ballots x 2 colours" in out and "alphabeta:depth=4" in out
 

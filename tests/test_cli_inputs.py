@@ -216,7 +216,8 @@ def test_replay_exports_the_games_own_format(tdplay, recorded):
 @pytest.mark.parametrize("hint", ["random", "pubeval", "gnubg:ply=0"])
 def test_backgammon_hint_and_coach_from_an_agent_that_only_chooses(hint):
     pytest.importorskip("gnubg_nn")
-    from scripts.backgammon_commands import cmd_play
+    from scripts.cli import game_commands
+    cmd_play = game_commands("backgammon")["play"]
     out = io.StringIO()
     rc = cmd_play(["--agent", "pubeval", "--hint", hint, "--coach", "--seed", "3"],
                   stdin=io.StringIO("hint\n1\nquit\n"), stdout=out)
@@ -240,7 +241,8 @@ def test_generic_hint_from_an_agent_that_only_chooses():
 
 @pytest.mark.parametrize("stdin", ["quit\n", ""])
 def test_a_human_opponent_may_quit_too(monkeypatch, stdin):
-    from scripts.backgammon_commands import cmd_play
+    from scripts.cli import game_commands
+    cmd_play = game_commands("backgammon")["play"]
     keyboard, out = io.StringIO(stdin), io.StringIO()
     monkeypatch.setattr(sys, "stdin", keyboard)      # the terminal's keyboard, for both humans
     # seed 1: the opponent (the second human) wins the opening roll, so it is the one who quits
@@ -250,7 +252,8 @@ def test_a_human_opponent_may_quit_too(monkeypatch, stdin):
 
 
 def test_a_human_checkers_opponent_may_quit_too():
-    from scripts.checkers_commands import COMMANDS
+    from scripts.cli import game_commands
+    COMMANDS = game_commands("checkers")
     out = io.StringIO()
     assert COMMANDS["play"](["--agent", "human", "--seat", "white"], stdin=io.StringIO("quit\n"), stdout=out) == 0
     assert "game abandoned" in out.getvalue()
@@ -260,7 +263,8 @@ def test_a_human_checkers_opponent_may_quit_too():
                                        (["--seat", "B"], "Black"), (["--colour", "white"], "White"),
                                        (["--color", "0"], "Black")])
 def test_checkers_side_is_seat_with_colour_names_and_the_old_spelling(args, side):
-    from scripts.checkers_commands import COMMANDS
+    from scripts.cli import game_commands
+    COMMANDS = game_commands("checkers")
     out = io.StringIO()
     assert COMMANDS["play"](["--agent", "random", *args], stdin=io.StringIO("quit\n"), stdout=out) == 0
     assert f"You play {side}" in out.getvalue()
@@ -269,7 +273,8 @@ def test_checkers_side_is_seat_with_colour_names_and_the_old_spelling(args, side
 @pytest.mark.parametrize("seat,mark", [("0", "X, player 0"), ("1", "O, player 1"), ("o", "O, player 1"),
                                        ("X", "X, player 0")])
 def test_backgammon_seat_takes_numbers_and_colour_names(seat, mark):
-    from scripts.backgammon_commands import cmd_play
+    from scripts.cli import game_commands
+    cmd_play = game_commands("backgammon")["play"]
     out = io.StringIO()
     assert cmd_play(["--agent", "random", "--seat", seat], stdin=io.StringIO("quit\n"), stdout=out) == 0
     assert f"you ({mark})" in out.getvalue()

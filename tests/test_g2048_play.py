@@ -18,7 +18,13 @@ from processes import alive, start_in_background, stop_and_wait, wait_until
 from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner, train_td0_kernel, train_td0_reference_kernel
 from games.g2048.ntuple import NTupleNet
-from scripts.g2048_commands import COMMANDS, G2048Terminal, demo, run_scores
+from engine.terminal import play
+from games.g2048.demo import demo
+from games.g2048.scores import run_scores
+from games.g2048.terminal import G2048Terminal
+from scripts.cli import game_commands, services
+
+COMMANDS = game_commands("2048")
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TINY = "01 56 0145"
@@ -89,10 +95,11 @@ def test_play_scripted_garbage_escapes_hint_quit():
 def test_illegal_move_reprompts_with_reason():
     from games.g2048 import G2048
     g = G2048()
-    t = G2048Terminal("heuristic", stdin=io.StringIO("up\nleft\nquit\n"), stdout=io.StringIO(), seed=0, raw=False)
+    args = G2048Terminal.parser(g).parse_args(["--agent", "heuristic", "--seed", "0", "--lines"])
+    t = G2048Terminal(g, args, stdin=io.StringIO("up\nleft\nquit\n"), stdout=io.StringIO())
     start = g.from_text("2 4 . .\n. . . .\n. . . .\n. . . .")  # up and left change nothing
     t.g.new_initial_state = lambda rng=None: start
-    assert t.run() == 0
+    assert play(t) == 0
     out = t.stdout.getvalue()
     assert "not accepted: up changes nothing; legal moves: right, down" in out
     assert "not accepted: left changes nothing" in out
@@ -145,27 +152,27 @@ def test_scores_tool_resumes(tmp_path):
     model = _tiny_model(tmp_path)
     out_file = tmp_path / "scores.jsonl"
     buf = io.StringIO()
-    assert run_scores(str(model), 6, 1, seed=1, out=str(out_file), chunk=3, stdout=buf) == 0
+    assert run_scores(str(model), 6, 1, seed=1, out=str(out_file), chunk=3, stdout=buf, services=services()) == 0
     text = buf.getvalue()
     assert "6 games" in text and "average score" in text and "(95% CI)" in text and "32768:" in text
     assert "moves/s" in text
     buf2 = io.StringIO()
-    run_scores(str(model), 9, 1, seed=1, out=str(out_file), chunk=3, stdout=buf2)
+    run_scores(str(model), 9, 1, seed=1, out=str(out_file), chunk=3, stdout=buf2, services=services())
     assert "resuming" in buf2.getvalue() and "9 games" in buf2.getvalue()
     rows = [json.loads(x) for x in out_file.read_text().splitlines()]
     assert rows[0]["type"] == "header" and len(rows) == 4 and all(len(r["scores"]) == 3 for r in rows[1:])
     # the same games as one run without a file
     buf3 = io.StringIO()
-    run_scores(str(model), 9, 1, seed=1, chunk=3, stdout=buf3)
+    run_scores(str(model), 9, 1, seed=1, chunk=3, stdout=buf3, services=services())
     assert buf3.getvalue().splitlines()[1] == buf2.getvalue().splitlines()[2]
     # two worker processes play the same chunks, recorded in the same order
     out2 = tmp_path / "scores2.jsonl"
-    run_scores(str(model), 9, 1, seed=1, out=str(out2), chunk=3, stdout=io.StringIO(), workers=2)
+    run_scores(str(model), 9, 1, seed=1, out=str(out2), chunk=3, stdout=io.StringIO(), workers=2, services=services())
     assert out2.read_text().splitlines()[1:] == out_file.read_text().splitlines()[1:]
     buf4 = io.StringIO()
-    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf4, workers=2)
+    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf4, workers=2, services=services())
     buf5 = io.StringIO()
-    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf5)
+    run_scores(str(model), 8, 2, seed=2, chunk=2, stdout=buf5, services=services())
     assert buf4.getvalue().splitlines()[:3] == buf5.getvalue().splitlines()[:3] and "2 workers" in buf4.getvalue()
     assert COMMANDS["bench"](["--scores", str(model), "--games", "2", "--ply", "2"]) == 0
     assert COMMANDS["bench"](["--scores", str(tmp_path / "missing.npz"), "--games", "2"]) == 2
@@ -191,7 +198,7 @@ def test_scores_tool_stops_on_kill_with_its_workers_and_resumes(tmp_path):
 
 def test_demo_short():
     buf = io.StringIO()
-    demo(2, 0, train_seconds=1.0, stdout=buf)
+    demo(2, 0, services(), train_seconds=1.0, stdout=buf)
     out = buf.getvalue()
     assert "training a fresh 4x6patt" in out and "games" in out and "mean score" in out
     assert "fresh net" in out and "heuristic" in out and "random" in out

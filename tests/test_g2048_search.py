@@ -10,7 +10,9 @@ from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner
 from games.g2048.ntuple import NTupleNet
 from games.g2048.search import Expectimax
-from scripts.g2048_commands import COMMANDS
+from scripts.cli import game_commands
+
+COMMANDS = game_commands("2048")
 
 SMALL = "0123 4567 0145"
 

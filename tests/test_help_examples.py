@@ -15,7 +15,10 @@ import sys
 import pytest
 
 import scripts.cli as cli
-from scripts.cli import COMMANDS, GAME_COMMANDS, game_commands
+from engine.registry import game_names
+from scripts.cli import COMMANDS, game_commands
+
+GAME_COMMANDS = game_names()
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

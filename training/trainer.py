@@ -25,7 +25,7 @@ import signal
 import threading
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -74,7 +74,10 @@ class SelfPlayTrainer:
     """Trains ``learner`` on ``game`` as ``config`` says; ``evaluation`` plays the periodic evaluations
     (needed when ``config.eval_every`` is set)."""
 
-    def __init__(self, game: Game, learner: Learner, config: TrainConfig, evaluation: Evaluation | None = None):
+    def __init__(self, game: Game, learner: Learner, config: TrainConfig, evaluation: Evaluation | None = None,
+                 on_chunk: Callable[[dict[str, Any]], None] | None = None, seconds: float | None = None):
+        """``on_chunk`` is handed each chunk's metrics row as it is logged (a demo's own progress lines);
+        ``seconds`` also ends the run at the first chunk end after that much training time."""
         if min(config.games, config.chunk, config.checkpoint_every, config.eval_games) < 1:
             raise TdplayError("games, chunk, checkpoint_every and eval_games must be at least 1")
         if config.eval_every < 0 or config.checkpoint_minutes < 0:
@@ -83,6 +86,7 @@ class SelfPlayTrainer:
             raise TdplayError("eval_every needs an evaluation to play (SelfPlayTrainer(..., evaluation=...))")
         self.game, self.learner, self.cfg = game, learner, config
         self.evaluation = evaluation
+        self.on_chunk, self.seconds = on_chunk, seconds
         self.games_played = 0
         self.chunks_done = 0
         self.out = config.out
@@ -222,7 +226,7 @@ class SelfPlayTrainer:
             try:
                 if self._eval_due and cfg.eval_every:    # cut short by an interrupt: play it before going on
                     self._evaluate_and_log(bar, hold)
-                while self.games_played < cfg.games:
+                while self.games_played < cfg.games and not (self.seconds and self.elapsed() >= self.seconds):
                     n = chunk_end(self.games_played, cfg) - self.games_played
                     t0 = time.perf_counter()
                     hold.holding = in_chunk = True
@@ -237,6 +241,8 @@ class SelfPlayTrainer:
                     row.update({k: round(float(v), 6) for k, v in sorted(stats.extra.items())})
                     self._log(self.metrics_path, row)
                     summary = row
+                    if self.on_chunk is not None:
+                        self.on_chunk(row)
                     if bar is not None:
                         bar.update(n)
                         bar.set_postfix(gps=f"{row['games_per_s']:.1f}", ret=f"{row['mean_return']:.3g}",

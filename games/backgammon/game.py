@@ -409,6 +409,22 @@ class Backgammon(GameBase):
 
         return make_search(net, ply, time_s=time_s, keep=keep, margin=margin, game=self)
 
+    def commands(self) -> dict:
+        """Its own subcommands (engine.commands): see games.backgammon.commands."""
+        from games.backgammon.commands import COMMANDS
+        return COMMANDS
+
+    def demo(self, games, seed: int, services) -> bool:
+        """Its part of ``tdplay demo``: see games.backgammon.strength.demo."""
+        from games.backgammon.strength import demo
+        demo(games, seed, services)
+        return True
+
+    def terminal(self):
+        """Its hooks for ``tdplay play`` (engine.terminal)."""
+        from games.backgammon.terminal import BackgammonTerminal
+        return BackgammonTerminal
+
     def warmup(self) -> None:
         """Compile the move generator, encoding, searches and learners once (games.backgammon.warmup)."""
         from .warmup import warmup

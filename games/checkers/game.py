@@ -133,6 +133,22 @@ class Checkers(GameBase):
         from games.checkers.model import net_from_torch
         return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
 
+    def commands(self) -> dict:
+        """Its own subcommands (engine.commands): see games.checkers.commands."""
+        from games.checkers.commands import COMMANDS
+        return COMMANDS
+
+    def demo(self, games, seed: int, services) -> bool:
+        """Its part of ``tdplay demo``: see games.checkers.demo.demo."""
+        from games.checkers.demo import demo
+        demo(games, seed, services)
+        return True
+
+    def terminal(self):
+        """Its hooks for ``tdplay play`` (engine.terminal)."""
+        from games.checkers.terminal import CheckersTerminal
+        return CheckersTerminal
+
     def warmup(self) -> None:
         """Compile the move generator, perft, encoding, searches and learner once (games.checkers.warmup)."""
         from games.checkers.warmup import warmup

@@ -79,6 +79,22 @@ class G2048(GameBase):
         from games.g2048.openspiel_bridge import G2048Bridge
         return G2048Bridge()
 
+    def commands(self) -> dict:
+        """Its own subcommands (engine.commands): see games.g2048.commands."""
+        from games.g2048.commands import COMMANDS
+        return COMMANDS
+
+    def demo(self, games, seed: int, services) -> bool:
+        """Its part of ``tdplay demo``: see games.g2048.demo.demo."""
+        from games.g2048.demo import demo
+        demo(games, seed, services)
+        return True
+
+    def terminal(self):
+        """Its hooks for ``tdplay play`` (engine.terminal)."""
+        from games.g2048.terminal import G2048Terminal
+        return G2048Terminal
+
     def warmup(self) -> None:
         """Compile the board, n-tuple, search and learner kernels once (games.g2048.warmup)."""
         from games.g2048.warmup import warmup

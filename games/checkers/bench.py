@@ -1,0 +1,64 @@
+"""Checkers speed benchmarks and perft counts (the bodies of ``tdplay perft checkers`` and ``tdplay
+bench checkers``): perft leaves/s, alpha-beta nodes/s on the material evaluation and a random-weights
+numba MLP, and TD-Leaf self-play games/s."""
+from __future__ import annotations
+
+import sys
+import time
+
+
+def perft_count(g, s, depth: int, divide: bool, unique: bool) -> int:
+    """Leaves at ``depth`` plies from ``s`` (with ``divide``, each root move's count printed first); the
+    time and speed go to stderr."""
+    from games.checkers.kernels import perft
+    t0 = time.perf_counter()
+    if divide and depth >= 1:
+        total = 0
+        moves = g.legal_moves(s) if unique else g.all_paths(s)
+        for m in moves:
+            c = g.afterstate(s, m, check=False)
+            n = int(perft(c.b, c.w, c.k, c.turn, depth - 1, unique))
+            total += n
+            print(f"{m} {n}")
+    else:
+        total = int(perft(s.b, s.w, s.k, s.turn, depth, unique))
+    dt = time.perf_counter() - t0
+    print(f"# {dt:.3f} s, {total / max(dt, 1e-9) / 1e6:.1f} M leaves/s", file=sys.stderr)
+    return total
+
+
+def speed(quick: bool) -> None:
+    """Perft leaves/s and search nodes/s (material eval and a random-weights numba MLP), then training."""
+    from games.checkers import Checkers
+    from games.checkers.kernels import perft
+    from games.checkers.search import AlphaBeta, Net
+
+    g = Checkers()
+    s = g.new_initial_state()
+    perft(s.b, s.w, s.k, s.turn, 2, False)          # compile / load the cache
+    AlphaBeta(tt_bits=10).search(g, s, depth=2)
+    AlphaBeta(net=Net.random((8,)), tt_bits=10).search(g, s, depth=2)
+    depth = 9 if quick else 11
+    t0 = time.perf_counter()
+    n = int(perft(s.b, s.w, s.k, s.turn, depth, False))
+    dt = time.perf_counter() - t0
+    print(f"perft depth {depth}: {n} leaves in {dt:.2f} s = {n / dt / 1e6:.1f} M leaves/s")
+    fens = [None, "B:W21,26,27,32,K2:B1,4,5,8,10,28,K29", "W:W18,22,23,25,26,27,29,30:B5,6,9,10,11,13,K32"]
+    for label, net, d in (("material", None, 10 if quick else 13),
+                          ("mlp 134-64-1 (random weights)", Net.random((64,)), 7 if quick else 9)):
+        nodes, secs = 0, 0.0
+        for fen in fens:
+            st = g.from_text(fen) if fen else s
+            r = AlphaBeta(net=net).search(g, st, depth=d)
+            nodes, secs = nodes + r.nodes, secs + r.seconds
+        print(f"search {label}, depth {d} on {len(fens)} positions: {nodes} nodes in {secs:.2f} s = "
+              f"{nodes / secs / 1e3:.0f} k nodes/s")
+    from games.checkers.learner import CheckersTDLearner
+    learner = CheckersTDLearner(g, depth=4)
+    learner.play_episodes(1, 0)                       # compile / load the cache
+    n_games = 10 if quick else 50
+    t0 = time.perf_counter()
+    st = learner.play_episodes(n_games, 1)
+    dt = time.perf_counter() - t0
+    print(f"training (TD-Leaf self-play, depth-4 alpha-beta, 134-32-1 net): {n_games} games in {dt:.2f} s = "
+          f"{n_games / dt:.1f} games/s, {st.lengths.mean():.0f} plies/game")
