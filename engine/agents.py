@@ -72,45 +72,12 @@ class HumanAgent:
         if self.hint_agent is not None:
             self.hint_agent.reset(game, player, rng)
 
-    def _say(self, text: str) -> None:
-        print(text, file=self.stdout, flush=True)
-
-    def _moves_line(self, state: State) -> str:
-        moves = self.game.legal_moves(state)
-        return "legal moves: " + ", ".join(self.game.format_move(state, m) for m in moves)
-
     def act(self, state: State) -> Any:
-        from engine.game import IllegalMoveError
-        g = self.game
-        self._say(g.render(state))
-        self._say(self._moves_line(state))
-        while True:
-            print("your move (or hint, moves, help, quit)> ", end="", file=self.stdout, flush=True)
-            line = self.stdin.readline()
-            if line == "":
-                raise QuitGame("end of input")
-            text = line.strip()
-            low = text.lower()
-            if not text:
-                continue
-            if low in ("quit", "exit", "q"):
-                raise QuitGame("quit")
-            if low in ("help", "?"):
-                self._say("type a move in standard notation, 'moves' to list them, 'hint' for the "
-                          "engine's top five, 'quit' to stop")
-                continue
-            if low in ("moves", "list"):
-                self._say(self._moves_line(state))
-                continue
-            if low == "hint":
-                self._say(self.hint_text(state))
-                continue
-            try:
-                return g.parse_move(state, text)
-            except IllegalMoveError as e:
-                self._say(f"not accepted: {e}")
-            except Exception as e:  # any string must re-prompt, never crash the session
-                self._say(f"not accepted: could not read {text!r} ({type(e).__name__})")
+        """The move typed at the terminal: the prompt of ``tdplay play`` (engine.terminal), with its words."""
+        from engine.terminal import TerminalPlay, ask
+        session = TerminalPlay(self.game, None, stdin=self.stdin, stdout=self.stdout)
+        session.hinter = self.hint_agent
+        return ask(session, state)
 
     def hint_text(self, state: State) -> str:
         if self.hint_agent is None:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from typing import Any, Callable
 
 import numpy as np
@@ -52,8 +51,10 @@ class TerminalPlay:
         p.add_argument("--seed", type=SEED, default=None)
         return p
 
-    def __init__(self, game: Game, args: argparse.Namespace, stdin=None, stdout=None):
+    def __init__(self, game: Game, args: argparse.Namespace | None, stdin=None, stdout=None):
+        """``args``: the parsed options (None: no options, as for the ``human`` agent's prompt)."""
         from engine.registry import load_agent
+        args = args if args is not None else argparse.Namespace()
         self.g, self.args = game, args
         self.stdin, self.stdout = stdin or sys.stdin, stdout or sys.stdout
         self.rng = np.random.default_rng(getattr(args, "seed", None))
@@ -226,8 +227,3 @@ def play(session: TerminalPlay) -> int:
         session.stopped("interrupted", s)
     return 0
 
-
-def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
-    """(fn(), wall seconds it took)."""
-    t0 = time.perf_counter()
-    return fn(), time.perf_counter() - t0
