@@ -61,6 +61,20 @@ def test_a_second_run_in_the_same_folder_is_refused(tmp_path):
         make(tmp_path, 20).run()
 
 
+def test_a_fresh_run_never_deletes_an_earlier_runs_metrics(tmp_path):
+    """A folder whose checkpoint is gone but whose metrics hold rows: refused, the rows kept."""
+    make(tmp_path, 20).run()
+    os.remove(tmp_path / "checkpoint.pt")
+    before = (tmp_path / "metrics.csv").read_text()
+    with pytest.raises(Exception, match="earlier run's metrics.csv"):
+        make(tmp_path, 20).run()
+    assert (tmp_path / "metrics.csv").read_text() == before
+    # a header with no rows (a run killed before its first chunk) is no run: a fresh start goes on
+    (tmp_path / "metrics.csv").write_text(before.splitlines()[0] + "\n")
+    make(tmp_path, 10).run()
+    assert len((tmp_path / "metrics.csv").read_text().splitlines()) == 2
+
+
 def test_resume_with_other_settings_is_refused(tmp_path):
     make(tmp_path, 10).run()
     other = make(tmp_path, 20, seed=5)

@@ -205,8 +205,12 @@ class SelfPlayTrainer:
         elif os.path.exists(self.checkpoint_path):
             raise TdplayError(f"{self.out} already holds a run; pass --resume to continue it or choose another --out")
         else:
+            logged = [p for p in (self.metrics_path, self.eval_path) if _data_rows(p)]
+            if logged:     # an earlier run's figures (its checkpoint gone): never deleted silently
+                raise TdplayError(f"{self.out} holds an earlier run's {os.path.basename(logged[0])} but no checkpoint "
+                                  f"to resume; choose another --out or remove that file")
             for path in (self.metrics_path, self.eval_path):
-                if os.path.exists(path):
+                if os.path.exists(path):   # a header without rows: nothing was learned
                     os.remove(path)
         with open(os.path.join(self.out, "config.json"), "w") as f:
             json.dump({"train": asdict(cfg), "learner": self.learner.config(), "game": self.game.name,
@@ -327,6 +331,15 @@ class _HeldInterrupts:
         if self.held is not None:
             sig, self.held = self.held, None
             self._old[sig](sig, None)
+
+
+def _data_rows(path: str) -> bool:
+    """True if the CSV file at ``path`` holds a row below its header."""
+    try:
+        with open(path) as f:
+            return sum(1 for line, _ in zip(f, range(2)) if line.strip()) > 1
+    except OSError:
+        return False
 
 
 def _truncate_csv(path: str, games: int) -> None:
