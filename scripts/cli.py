@@ -436,7 +436,7 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "arena": (cmd_arena, "play agents against each other and report results"),
     "replay": (cmd_replay, "show a recorded arena game move by move"),
     "bench": (lambda argv: _dispatch("bench", argv), "measure speed (move generation, training, search)"),
-    "perft": (lambda argv: _dispatch("perft", argv), "count move-tree leaves (checkers)"),
+    "perft": (lambda argv: _dispatch("perft", argv), "count move-tree leaves"),
     "moves": (lambda argv: _dispatch("moves", argv), "list the legal moves of a position"),
     "convert": (lambda argv: _dispatch("convert", argv), "convert model files to and from other programs' formats"),
     "experiment": (cmd_experiment, "textbook experiments (random-walk)"),
@@ -471,14 +471,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(version())
         return 0
     name, rest = argv[0], argv[1:]
-    if name not in COMMANDS:
+    if name not in COMMANDS and not name.startswith("-") and games_with(name):
+        command = lambda rest: _dispatch(name, rest)   # noqa: E731  (a word only some game declares)
+    elif name not in COMMANDS:
         print(f"tdplay: unknown command {name!r}; commands: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
+    else:
+        command = COMMANDS[name][0]
     _stop_like_ctrl_c()
     try:
         if from_command_line:
             _kernel_notice(name, rest)
-        return COMMANDS[name][0](rest)
+        return command(rest)
     except TdplayError as e:
         print(f"tdplay {name}: error: {e}", file=sys.stderr)
         return 2
