@@ -13,7 +13,6 @@ Errors a user can cause (bad board text, bad model file) print one line to stder
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from typing import Callable
 
@@ -112,15 +111,8 @@ def cmd_convert(argv: list[str]) -> int:
     ap.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; conversion is exact")
     args = ap.parse_args(argv)
     try:
-        from games.g2048.model import load_model, save_model
-        from games.g2048.tdl2048 import save_net
-        net, meta = load_model(args.model)
-        if args.out.endswith(".w"):
-            save_net(net, args.out)
-        elif args.out.endswith(".npz"):
-            save_model(args.out, net, config=meta.get("config") or {"converted_from": os.path.abspath(args.model)})
-        else:
-            raise TdplayError(f"{args.out!r}: the output must end in .w (TDL2048) or .npz (tdplay)")
+        from games.g2048.model import convert_model
+        net = convert_model(args.model, args.out)
         print(f"{args.model} -> {args.out}: {len(net.patterns)} tuples ({net.pattern_string}), {net.size:,} weights")
     except TdplayError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -27,7 +27,7 @@ import numpy as np
 
 from engine.game import TdplayError
 from games.g2048.ntuple import NTupleNet, feature_name, parse_patterns
-from games.g2048.tdl2048 import is_tdl2048_file, load_net
+from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
 
 FORMAT = "tdplay-ntuple"
 VERSION = 1
@@ -146,3 +146,16 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
         raise TdplayError(f"{path!r}: weights contain NaN or infinity")
     net.weights[:] = w
     return net, meta
+
+
+def convert_model(path: str, out: str) -> NTupleNet:
+    """Write the net of ``path`` (a tdplay .npz or a TDL2048 .w file) to ``out``: a TDL2048 .w file
+    or a tdplay .npz model by ``out``'s extension, the weights copied exactly (float32)."""
+    net, meta = load_model(path)
+    if out.endswith(".w"):
+        save_net(net, out)
+    elif out.endswith(".npz"):
+        save_model(out, net, config=meta.get("config") or {"converted_from": os.path.abspath(path)})
+    else:
+        raise TdplayError(f"{out!r}: the output must end in .w (TDL2048) or .npz (tdplay)")
+    return net
