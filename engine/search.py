@@ -34,12 +34,15 @@ class Limits:
 
 @dataclass
 class SearchResult:
+    """What every search returns, the generic ones here and each game's fast search alike."""
+
     move: Move
     value: float                     # the chosen move's value from the mover's view
     nodes: int                       # states evaluated or expanded
     scores: list[tuple[Move, float]] = field(default_factory=list)  # root moves, best first, mover's view
     pv: list[Move] = field(default_factory=list)
-    depth: int = 1
+    depth: int = 1                   # the deepest completed iteration
+    info: dict[str, Any] = field(default_factory=dict)  # search-specific extras, documented by each search
 
 
 def for_player(game: Game, player: int, values: np.ndarray | float) -> Any:
@@ -64,7 +67,10 @@ class _Budget(Exception):
 
 
 class Search:
-    """Common machinery: limits, node counting and the batched evaluation of afterstates."""
+    """Common machinery: limits, node counting and the batched evaluation of afterstates.
+
+    The shape every search has, here and in the games' fast searches: built from an evaluator (or
+    a net) and ``Limits``; ``search(state) -> SearchResult``; ``reset()`` between games."""
 
     def __init__(self, game: Game, evaluate: Evaluator, limits: Limits = Limits()):
         self.game, self.evaluate, self.limits = game, evaluate, limits

@@ -52,7 +52,7 @@ def _same(r_gen, r_fast, tol=1e-6):
 
 def test_one_ply_equals_greedy(net_eval):
     net, ev = net_eval
-    fast = BackgammonSearch(net, ply=1)
+    fast = BackgammonSearch(net, Limits(depth=1))
     for s in _positions(10):
         _same(Greedy(G, ev).search(s), fast.search(s))
 
@@ -60,7 +60,7 @@ def test_one_ply_equals_greedy(net_eval):
 @pytest.mark.parametrize("keep,margin", [(8, 0.16), (4, None)])
 def test_two_ply_equals_generic_expectimax(net_eval, keep, margin):
     net, ev = net_eval
-    fast = BackgammonSearch(net, ply=2, keep=keep, margin=margin)
+    fast = BackgammonSearch(net, Limits(depth=2), keep=keep, margin=margin)
     for s in _positions(10):
         gen = Expectimax(G, ev, Limits(depth=2), filter_keep=keep, filter_margin=margin)
         _same(gen.search(s), fast.search(s))
@@ -68,7 +68,7 @@ def test_two_ply_equals_generic_expectimax(net_eval, keep, margin):
 
 def test_three_ply_equals_generic_expectimax(net_eval):
     net, ev = net_eval
-    fast = BackgammonSearch(net, ply=3, keep=2, margin=0.16, deep_keep=2, deep_margin=0.16)
+    fast = BackgammonSearch(net, Limits(depth=3), keep=2, margin=0.16, deep_keep=2, deep_margin=0.16)
     for s in _positions(4, seed=3)[:2] + _positions(4)[-2:]:
         gen = Expectimax(G, ev, Limits(depth=3), filter_keep=2, filter_margin=0.16)
         _same(gen.search(s), fast.search(s))
@@ -76,12 +76,12 @@ def test_three_ply_equals_generic_expectimax(net_eval):
 
 def test_evaluate_moves_and_shallow(net_eval):
     net, _ = net_eval
-    fast = BackgammonSearch(net, ply=2, keep=3, margin=None)
+    fast = BackgammonSearch(net, Limits(depth=2), keep=3, margin=None)
     s = _positions(4)[1]
     r = fast.search(s)
     moves = [m for m, _ in r.scores]
     np.testing.assert_allclose(fast.evaluate_moves(s, moves), [v for _, v in r.scores], atol=1e-12)
-    assert len(r.shallow) == len(G.legal_moves(s)) and r.nodes > 0
+    assert len(r.info["shallow"]) == len(G.legal_moves(s)) and r.nodes > 0
 
 
 def test_hook_and_agent(model, net_eval):
@@ -107,6 +107,6 @@ def test_learner_agent_is_engine_greedy():
     L = BackgammonTDLearner(hidden=5, init_seed=1)
     a = L.make_agent()
     assert isinstance(a, SearchAgent) and isinstance(a.search, Greedy)
-    fast = BackgammonSearch((L.W1, L.b1, L.W2, L.b2), ply=1)
+    fast = BackgammonSearch((L.W1, L.b1, L.W2, L.b2), Limits(depth=1))
     for s in _positions(6):
         assert a.analyse(s).move == fast.search(s).move

@@ -17,13 +17,13 @@ Values are cubeless money equity, exact (+-1, 2, 3) for afterstates that end the
 """
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from engine.search import SearchResult
+from engine.search import Limits, SearchResult
 
 from . import kernels as K
 from .game import ROLLS
@@ -39,28 +39,51 @@ ROOT_KEEP, ROOT_MARGIN = 8, 0.16
 DEEP_KEEP, DEEP_MARGIN = 2, 0.04
 
 
-def make_workspace(hidden: int):
-    """Buffers for the kernels: one move-generation workspace per level plus the forward scratch."""
+class SearchWorkspace(NamedTuple):
+    """Buffers of the search kernels, by name: one move-generation workspace per level (the fields
+    of ``kernels.Workspace``, each with a leading level axis: 0 = the root's replies, 1 = their
+    replies, 2 = ours) plus the forward-pass scratch and the node counter."""
+
+    out_me: np.ndarray        # (L, cap, 25) int8: the mover's row after each generated play
+    out_opp: np.ndarray       # (L, cap, 25) int8: the opponent's row after each play
+    out_steps: np.ndarray     # (L, cap, 4, 2) int8: each play's checker steps
+    out_nsteps: np.ndarray    # (L, cap) int8
+    hk1: np.ndarray           # (L, hash) int64: duplicate-afterstate hash, keys and generation
+    hk2: np.ndarray
+    hgen: np.ndarray
+    st: np.ndarray            # (L, 4) int64: move generation state
+    stk_me: np.ndarray        # (L, 5, 25) int8: depth-first stacks
+    stk_opp: np.ndarray
+    src: np.ndarray           # (L, 5) int64
+    anych: np.ndarray         # (L, 5) bool
+    steps: np.ndarray         # (L, 4, 2) int8
+    dice: np.ndarray          # (L, 4) int64
+    pre: np.ndarray           # (1 + L, H) float64: hidden pre-activations, [0] scratch, [1 + lv] base of level lv
+    values: np.ndarray        # (L, cap) float64: player-0 values of each level's plays
+    hidden: np.ndarray        # (H,) float64: hidden activations
+    order: np.ndarray         # (cap,) int64: filter order scratch
+    nodes: np.ndarray         # (1,) int64: net evaluations so far
+
+
+def make_workspace(hidden: int) -> SearchWorkspace:
+    """Fresh buffers for a net of ``hidden`` units."""
     L, cap, hs = _LEVELS, _CAP, K._HASH_SIZE
-    return (np.zeros((L, cap, 25), np.int8), np.zeros((L, cap, 25), np.int8),
-            np.zeros((L, cap, 4, 2), np.int8), np.zeros((L, cap), np.int8),
-            np.zeros((L, hs), np.int64), np.zeros((L, hs), np.int64), np.zeros((L, hs), np.int64),
-            np.zeros((L, 4), np.int64), np.zeros((L, 5, 25), np.int8), np.zeros((L, 5, 25), np.int8),
-            np.zeros((L, 5), np.int64), np.zeros((L, 5), np.bool_), np.zeros((L, 4, 2), np.int8),
-            np.zeros((L, 4), np.int64),
-            np.zeros((1 + L, hidden), np.float64),     # pre-activations: scratch + one base per level
-            np.zeros((L, cap), np.float64),            # values per level
-            np.zeros(hidden, np.float64),              # hidden activations
-            np.zeros(1, np.int64),                     # (unused)
-            np.zeros(_CAP, np.int64),                  # filter order scratch
-            np.zeros(1, np.int64))                     # node counter
+    return SearchWorkspace(
+        out_me=np.zeros((L, cap, 25), np.int8), out_opp=np.zeros((L, cap, 25), np.int8),
+        out_steps=np.zeros((L, cap, 4, 2), np.int8), out_nsteps=np.zeros((L, cap), np.int8),
+        hk1=np.zeros((L, hs), np.int64), hk2=np.zeros((L, hs), np.int64), hgen=np.zeros((L, hs), np.int64),
+        st=np.zeros((L, 4), np.int64), stk_me=np.zeros((L, 5, 25), np.int8),
+        stk_opp=np.zeros((L, 5, 25), np.int8), src=np.zeros((L, 5), np.int64),
+        anych=np.zeros((L, 5), np.bool_), steps=np.zeros((L, 4, 2), np.int8), dice=np.zeros((L, 4), np.int64),
+        pre=np.zeros((1 + L, hidden), np.float64), values=np.zeros((L, cap), np.float64),
+        hidden=np.zeros(hidden, np.float64), order=np.zeros(cap, np.int64), nodes=np.zeros(1, np.int64))
 
 
 @njit(cache=True)
 def _gen(ws, lv, me, opp, d1, d2):
-    return K.gen_moves(me, opp, d1, d2, ws[0][lv], ws[1][lv], ws[2][lv], ws[3][lv], ws[4][lv],
-                       ws[5][lv], ws[6][lv], ws[7][lv], ws[8][lv], ws[9][lv], ws[10][lv], ws[11][lv],
-                       ws[12][lv], ws[13][lv])
+    return K.gen_moves(me, opp, d1, d2, ws.out_me[lv], ws.out_opp[lv], ws.out_steps[lv],
+                       ws.out_nsteps[lv], ws.hk1[lv], ws.hk2[lv], ws.hgen[lv], ws.st[lv], ws.stk_me[lv],
+                       ws.stk_opp[lv], ws.src[lv], ws.anych[lv], ws.steps[lv], ws.dice[lv])
 
 
 @njit(cache=True, inline="always")
@@ -177,25 +200,25 @@ def _after_value0(W1T, b1, W2, b2, ws, me, opp, mover):
     if s == 0:
         pts = K._result_points(me, opp)
         return float(pts) if mover == 0 else -float(pts)
-    acc = ws[14][0]
+    acc = ws.pre[0]
     if mover == 0:
         _pre_full(W1T, b1, me, opp, 1, acc)
     else:
         _pre_full(W1T, b1, opp, me, 0, acc)
-    ws[19][0] += 1
-    return _equity_of_pre(W2, b2, acc, ws[16])
+    ws.nodes[0] += 1
+    return _equity_of_pre(W2, b2, acc, ws.hidden)
 
 
 @njit(cache=True)
 def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
-    """1-ply player-0 values of the n plays generated at level ``lv`` from (me, opp) into ws[15][lv],
+    """1-ply player-0 values of the n plays generated at level ``lv`` from (me, opp) into ws.values[lv],
     each net input computed incrementally from the position before the play."""
-    vals = ws[15][lv]
-    out_me = ws[0][lv]
-    out_opp = ws[1][lv]
-    base = ws[14][1 + lv]
-    acc = ws[14][0]
-    h = ws[16]
+    vals = ws.values[lv]
+    out_me = ws.out_me[lv]
+    out_opp = ws.out_opp[lv]
+    base = ws.pre[1 + lv]
+    acc = ws.pre[0]
+    h = ws.hidden
     if mover == 0:
         _pre_full(W1T, b1, me, opp, 1, base)
     else:
@@ -215,7 +238,7 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
         else:
             _pre_delta(W1T, base, opp, me, nopp, nme, acc)
         vals[k] = _equity_of_pre(W2, b2, acc, h)
-    ws[19][0] += n
+    ws.nodes[0] += n
 
 
 @njit(cache=True)
@@ -223,7 +246,7 @@ def _best1(W1T, b1, W2, b2, ws, lv, me, opp, mover, d1, d2):
     """Player-0 value of ``mover``'s best 1-ply play with (d1, d2)."""
     n = _gen(ws, lv, me, opp, d1, d2)
     _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover)
-    vals = ws[15][lv]
+    vals = ws.values[lv]
     best = vals[0]
     for k in range(1, n):
         v = vals[k]
@@ -280,17 +303,17 @@ def _chance_3(W1T, b1, W2, b2, ws, me, opp, mover, keep, margin, rd1, rd2, rp):
     """Player-0 value at 2 plies below a chance node: ``mover`` (to roll) answers each roll with its
     kept 1-ply plays, each valued by the other side's average best 1-ply reply; it takes the best."""
     tot = 0.0
-    order = ws[18]
+    order = ws.order
     for r in range(rd1.shape[0]):
         n = _gen(ws, 1, me, opp, rd1[r], rd2[r])
         _level_values(W1T, b1, W2, b2, ws, 1, n, me, opp, mover)
-        cnt = _filter(ws[15][1], n, mover, keep, margin, order)
+        cnt = _filter(ws.values[1], n, mover, keep, margin, order)
         kept = order[:cnt].copy()   # level-1 buffers stay intact below (level 2 is used there)
         best = 0.0
         for q in range(cnt):
             k = kept[q]
-            nme = ws[0][1][k]
-            nopp = ws[1][1][k]
+            nme = ws.out_me[1][k]
+            nopp = ws.out_opp[1][k]
             s = 0
             for i in range(25):
                 s += nme[i]
@@ -363,23 +386,29 @@ def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 class BackgammonSearch:
-    """``engine.search``-compatible search (``search(state) -> SearchResult``, ``reset()``) running
-    the whole 1/2/3-ply expectimax in numba.
+    """The whole 1/2/3-ply expectimax in numba, with the shape of ``engine.search.Search``: built from
+    a 198-H-5 net and ``Limits(depth=ply)`` (depth only: 1, 2 or 3), ``search(state) -> SearchResult``,
+    ``reset()``.
 
     ``result.scores`` ranks the root candidates searched at full depth (mover's view, best first),
-    like ``Expectimax``; ``result.shallow`` additionally ranks every legal play at 1-ply."""
+    like ``Expectimax``; ``result.info["shallow"]`` ranks every legal play at 1-ply."""
 
-    def __init__(self, net: Any, ply: int = 2, keep: int | None = None, margin: float | None = ROOT_MARGIN,
-                 deep_keep: int | None = None, deep_margin: float | None = DEEP_MARGIN, game: Any = None):
+    def __init__(self, net: Any, limits: Limits = Limits(depth=2), *, keep: int | None = None,
+                 margin: float | None = ROOT_MARGIN, deep_keep: int | None = None,
+                 deep_margin: float | None = DEEP_MARGIN, game: Any = None):
         ws = weights_of(net)
         if ws is None:
             raise TdplayError("the fast backgammon search needs a 198-H-5 sigmoid net")
-        if int(ply) not in (1, 2, 3):
-            raise TdplayError(f"backgammon search: ply must be 1, 2 or 3, not {ply}")
+        if limits.time is not None or limits.nodes is not None:
+            raise TdplayError("the fast backgammon search is limited by depth only; "
+                              "engine.search.Expectimax takes time and node limits")
+        if limits.depth is None or int(limits.depth) not in (1, 2, 3):
+            raise TdplayError(f"backgammon search: ply must be 1, 2 or 3, not {limits.depth}")
         from .game import Backgammon
         self.W1, self.b1, self.W2, self.b2 = ws
         self.W1T = np.ascontiguousarray(self.W1.T)
-        self.ply = int(ply)
+        self.limits = limits
+        self.ply = int(limits.depth)
         self.keep = int(keep) if keep is not None else ROOT_KEEP
         self.margin = margin
         self.deep_keep = int(deep_keep) if deep_keep is not None else DEEP_KEEP
@@ -408,35 +437,33 @@ class BackgammonSearch:
         v = self._values(state, moves, self.ply if ply is None else ply)
         return v if state.turn == 0 else -v
 
+    def _result(self, scores: list, shallow: list) -> SearchResult:
+        res = SearchResult(scores[0][0], scores[0][1], int(self.ws.nodes[0]), scores, [scores[0][0]],
+                           self.ply, {"shallow": shallow})
+        self.nodes = res.nodes
+        return res
+
     def search(self, state) -> SearchResult:
         g = self.game
         if g.current_player(state) not in (0, 1):
             raise TdplayError("backgammon search: not a decision node")
-        self.ws[19][0] = 0
+        self.ws.nodes[0] = 0
         moves = g.legal_moves(state)
         sign = 1.0 if state.turn == 0 else -1.0
         shallow = sign * self._values(state, moves, 1)
         order = np.argsort(-shallow, kind="stable")
         ranked1 = [(moves[i], float(shallow[i])) for i in order]
-        if self.ply == 1 or len(moves) == 1:
-            kept_scores = ranked1 if self.ply == 1 else ranked1[:1]
-            if self.ply > 1:
-                kept_scores = [(moves[0], float(sign * self._values(state, moves, self.ply)[0]))]
-            res = SearchResult(kept_scores[0][0], kept_scores[0][1], int(self.ws[19][0]),
-                               kept_scores, [kept_scores[0][0]], self.ply)
-            res.shallow = ranked1
-            self.nodes = res.nodes
-            return res
+        if self.ply == 1:
+            return self._result(ranked1, ranked1)
+        if len(moves) == 1:
+            return self._result([(moves[0], float(sign * self._values(state, moves, self.ply)[0]))], ranked1)
         kept = order[:max(1, self.keep)]
         if self.margin is not None:
             kept = kept[shallow[kept] >= shallow[kept[0]] - self.margin]
         deep = sign * self._values(state, [moves[i] for i in kept], self.ply)
         idx = sorted(range(len(kept)), key=lambda q: -deep[q])   # stable: shallow order on ties
         scores = [(moves[int(kept[q])], float(deep[q])) for q in idx]
-        res = SearchResult(scores[0][0], scores[0][1], int(self.ws[19][0]), scores, [scores[0][0]], self.ply)
-        res.shallow = ranked1
-        self.nodes = res.nodes
-        return res
+        return self._result(scores, ranked1)
 
 
 def make_search(net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
@@ -448,7 +475,8 @@ def make_search(net: Any, ply: int, *, time_s: float | None = None, keep: int | 
     a given ``keep`` to the root only."""
     if time_s is not None or int(ply) not in (1, 2, 3) or weights_of(net) is None:
         return None
-    return BackgammonSearch(net, ply, keep=keep, margin=ROOT_MARGIN if margin is None else margin,
+    return BackgammonSearch(net, Limits(depth=int(ply)), keep=keep,
+                            margin=ROOT_MARGIN if margin is None else margin,
                             deep_margin=DEEP_MARGIN if margin is None else margin, game=game)
 
 

@@ -12,6 +12,7 @@ from engine.game import play_random_game
 
 def warmup(game) -> None:
     from engine.agents import build_search
+    from engine.search import Limits
     from engine.value import NumbaMLP, make_evaluator
 
     from . import kernels as K
@@ -32,7 +33,7 @@ def warmup(game) -> None:
     weights = (learner.W1, learner.b1, learner.W2, learner.b2)
     s = decisions[len(decisions) // 2]
     for ply in (1, 2, 3):                                     # play / hint / coach: the numba expectimax
-        search = BackgammonSearch(weights, ply, keep=2, deep_keep=1, game=game)
+        search = BackgammonSearch(weights, Limits(depth=ply), keep=2, deep_keep=1, game=game)
         search.search(s)
         search.evaluate_moves(s, game.legal_moves(s)[:1])
     net = NumbaMLP([K.N_INPUTS, 4, 5], "sigmoid", "sigmoid", list(weights))
