@@ -19,7 +19,8 @@ from games.g2048 import kernels as B
 from games.g2048.game import G2048State
 from games.g2048.model import load_model
 from games.g2048.ntuple import NTupleNet
-from games.g2048.search import MAX_PLY, Expectimax, depth_limits
+from engine.search import Limits
+from games.g2048.search import MAX_PLY, NTupleExpectimax, depth_limits
 
 
 def _check_game(game: Any) -> None:
@@ -38,7 +39,8 @@ class NTupleAgent:
 
     def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 20, name: str | None = None,
                  limit: str | None = None, downgrade: int = 0, time_s: float = 0.0):
-        self.search = Expectimax(net, ply=ply, cache_bits=cache_bits, limit=limit, downgrade=downgrade)
+        self.search = NTupleExpectimax(net, Limits(depth=ply, time=float(time_s) or None), cache_bits=cache_bits,
+                                       limit=limit, downgrade=downgrade)
         self.net, self.ply, self.time_s = net, int(ply), float(time_s)
         self.name = name or f"ntuple({net.feature_name},ply={ply})"
         self.depths: list[int] = []      # with a time limit: the depth each move reached

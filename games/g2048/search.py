@@ -25,7 +25,7 @@ Options, as TDL2048 names them:
 
 Chance nodes are cached in a fixed-size table (always-replace, keyed by afterstate board and the
 number of plies still below it); the cache is valid while the weights do not change, and
-``Expectimax.reset()`` clears it. The layers are separate functions (no recursion, generated into
+``NTupleExpectimax.reset()`` clears it. The layers are separate functions (no recursion, generated into
 ``_search_layers``), so every kernel can be cached by numba.
 """
 from __future__ import annotations
@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
+from engine.search import Limits, SearchResult
 from games.g2048.kernels import TABLES, max_exp, move, new_board, spawn
 from games.g2048.ntuple import NTupleNet
 
@@ -214,19 +215,27 @@ def depth_limits(text: str | None, ply: int) -> np.ndarray:
     return np.array(values + [values[-1]] * (16 - len(values)), np.int64)
 
 
-class Expectimax:
-    """Search over an NTupleNet: ``best_move(board)`` / ``scores(board)``; ``cache_bits`` sizes the cache;
-    ``limit`` and ``downgrade`` as in the module docstring."""
+class NTupleExpectimax:
+    """Expectimax over an NTupleNet, with the shape of ``engine.search.Search``: built from the net and
+    ``Limits(depth=ply, time=seconds)`` (no node limit), ``search(state) -> SearchResult``, ``reset()``.
 
-    def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 20, limit: str | None = None,
-                 downgrade: int = 0):
+    The fast paths stay: ``best_move(board)`` / ``scores(board)`` on a board code, ``best_move_timed``
+    and the whole-game kernel ``play(n, seed)``. ``cache_bits`` sizes the cache; ``limit`` and
+    ``downgrade`` as in the module docstring. ``result.nodes`` counts the chance nodes expanded and
+    ``result.info["cache_hits"]`` those found in the cache."""
+
+    def __init__(self, net: NTupleNet, limits: Limits = Limits(depth=1), *, cache_bits: int = 20,
+                 limit: str | None = None, downgrade: int = 0):
+        ply = limits.depth if limits.depth is not None else MAX_PLY
         if not 1 <= int(ply) <= MAX_PLY:
             raise TdplayError(f"2048 expectimax ply must be 1..{MAX_PLY}, got {ply}")
+        if limits.nodes is not None:
+            raise TdplayError("the 2048 expectimax is limited by depth and time, not by nodes")
         if not 8 <= cache_bits <= 28:
             raise TdplayError(f"cache_bits must be in 8..28, got {cache_bits}")
         if downgrade < 0:
             raise TdplayError(f"downgrade must be a tile sum >= 0 (0: off), got {downgrade}")
-        self.net, self.ply = net, int(ply)
+        self.net, self.limits, self.ply = net, limits, int(ply)
         self.limit = depth_limits(limit, self.ply)
         self.downgrade = int(downgrade)
         self.shift = np.uint64(64 - cache_bits)
@@ -254,6 +263,23 @@ class Expectimax:
     def scores(self, board: int) -> list[float]:
         self.best_move(board)
         return [float(x) for x in self._scores]
+
+    def search(self, state) -> SearchResult:
+        """The uniform entry point on a decision state (anything with a ``board`` code): the best
+        move, its expected future reward (the move's own merge score included), every legal move
+        ranked; with ``limits.time`` by iterative deepening (``best_move_timed``)."""
+        board = int(state.board)
+        expanded, hits = int(self.stats[0]), int(self.stats[1])
+        if self.limits.time:
+            best, depth = self.best_move_timed(board, float(self.limits.time))
+        else:
+            best, depth = self.best_move(board), int(self.limit[_empty_py(board)])
+        if best < 0:
+            raise TdplayError("2048 search: no legal move, the game is over")
+        ranked = sorted(((d, float(v)) for d, v in enumerate(self._scores) if v != -np.inf),
+                        key=lambda dv: -dv[1])      # stable: ties keep the lowest move id first
+        return SearchResult(best, float(self._scores[best]), int(self.stats[0]) - expanded, ranked, [best],
+                            depth, {"cache_hits": int(self.stats[1]) - hits})
 
     def best_move_timed(self, board: int, seconds: float) -> tuple[int, int]:
         """(best move, depth reached) by iterative deepening from 1 ply up to this search's depth for

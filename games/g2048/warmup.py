@@ -16,7 +16,8 @@ def warmup(game) -> None:
     from games.g2048 import kernels as B
     from games.g2048.agents import HeuristicAgent, NTupleAgent
     from games.g2048.learner import NTupleLearner, train_td0_reference_kernel
-    from games.g2048.search import Expectimax
+    from engine.search import Limits
+    from games.g2048.search import NTupleExpectimax
 
     rng = np.random.default_rng(0)
     states = play_random_game(game, rng)                             # moves, spawns
@@ -33,9 +34,9 @@ def warmup(game) -> None:
     train_td0_reference_kernel(net.weights.copy(), one, one, net.layout(), B.TABLES, 2, 0, 0.1, False, sc, ln, mx)
     s = next(x for x in states if game.current_player(x) == 0)
     for ply in (1, 2, 3):                                            # play / hint / arena / bench (c)
-        ex = Expectimax(net, ply=ply, cache_bits=8)
+        ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=8)
         ex.scores(s.board)
-    Expectimax(net, ply=1, cache_bits=8).play(1, 0)                  # bench --scores
+    NTupleExpectimax(net, Limits(depth=1), cache_bits=8).play(1, 0)    # bench --scores
     for agent in (NTupleAgent(net, ply=2, cache_bits=8), HeuristicAgent()):
         agent.reset(game, 0, rng)
         agent.act(s)
