@@ -8,10 +8,11 @@ import pytest
 
 from engine.encoding import Encoder
 from engine.game import TdplayError, play_random_game
+from engine.search import Limits
 from games.checkers import Checkers, reference
 from games.checkers.kernels import reverse32
 from games.checkers.encoding import Checkers32V1
-from games.checkers.search import MATE, AlphaBeta, Net, evaluate_material, zobrist
+from games.checkers.search import MATE, CheckersAlphaBeta, Net, evaluate_material, zobrist
 
 G = Checkers()
 SIG = Path(__file__).parent / "data" / "checkers" / "bench_signature.txt"
@@ -62,7 +63,7 @@ def test_search_value_matches_minimax(fen, depth):
     s = _state(fen)
     if depth == 4 and bin(s.b | s.w).count("1") > 20 and s.k == 0 and fen != "start":
         pytest.skip("too slow for plain Python")
-    r = AlphaBeta(tt_bits=14).search(G, s, depth=depth)
+    r = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=14, game=G).search(s)
     assert r.value == _minimax(s.b, s.w, s.k, s.turn, s.quiet, depth, 0, [(s.b, s.w, s.k, s.turn)])
     assert r.move in G.legal_moves(s) and r.pv[0] == r.move
 
@@ -70,7 +71,7 @@ def test_search_value_matches_minimax(fen, depth):
 def _signature():
     total = []
     for fen in POSITIONS:
-        r = AlphaBeta(tt_bits=16).search(G, _state(fen), depth=9)
+        r = CheckersAlphaBeta(None, Limits(depth=9), tt_bits=16, game=G).search(_state(fen))
         total.append((fen, r.nodes, str(r.move), r.value))
     return total
 
@@ -83,12 +84,12 @@ def test_bench_signature():
 
 def test_search_finds_a_forced_win_and_respects_limits():
     s = G.from_text("B:W27:BK23,K32")       # kings trap the lone man
-    r = AlphaBeta().search(G, s, depth=12)
+    r = CheckersAlphaBeta(None, Limits(depth=12), game=G).search(s)
     assert r.value > MATE - 100
-    r = AlphaBeta().search(G, G.new_initial_state(), nodes=5000)
+    r = CheckersAlphaBeta(None, Limits(depth=None, nodes=5000), game=G).search(G.new_initial_state())
     assert r.nodes <= 5000 + 50 or r.depth == 1
-    r = AlphaBeta().search(G, G.new_initial_state(), time_limit=0.2)
-    assert r.seconds < 1.0 and r.depth >= 1 and r.move in G.legal_moves(G.new_initial_state())
+    r = CheckersAlphaBeta(None, Limits(depth=None, time=0.2), game=G).search(G.new_initial_state())
+    assert r.info["seconds"] < 1.0 and r.depth >= 1 and r.move in G.legal_moves(G.new_initial_state())
 
 
 def test_material_eval_is_colour_symmetric():
@@ -130,7 +131,7 @@ def test_net_forward_matches_numpy():
         off += fi * fo + fo
         h = np.tanh(h @ W.T + bias)
     assert np.allclose(net.evaluate(X), h[:, 0], atol=1e-5)
-    r = AlphaBeta(net=net).search(G, G.new_initial_state(), depth=4)
+    r = CheckersAlphaBeta(net, Limits(depth=4), game=G).search(G.new_initial_state())
     assert abs(r.value) <= 1000
 
 

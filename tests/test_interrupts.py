@@ -67,15 +67,16 @@ class _Usr1Interrupts:
 
 
 def test_an_interrupt_inside_a_timed_checkers_search_is_a_keyboard_interrupt():
+    from engine.search import Limits
     from games.checkers import Checkers
-    from games.checkers.search import AlphaBeta
+    from games.checkers.search import CheckersAlphaBeta
     g = Checkers()
     s = g.new_initial_state()
-    ab = AlphaBeta(tt_bits=12)
-    ab.search(g, s, time_limit=0.05)            # load the kernels first
+    ab = CheckersAlphaBeta(None, Limits(depth=None, time=0.05), tt_bits=12, game=g)
+    ab.search(s)                                # load the kernels first
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt), _Usr1Interrupts(0.5):
-        ab.search(g, s, time_limit=20.0)        # the clock runs in Python: the interrupt lands there
+        ab.search(s, Limits(depth=None, time=20.0))  # the clock runs in Python: the interrupt lands there
     assert time.perf_counter() - t0 < 10        # and it stops the search at once
 
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from engine.game import TdplayError
 from engine.params import Spec, bind, split_items, typed_params
-from games.checkers.search import AlphaBeta, Net
+from engine.search import Limits, SearchResult
+from games.checkers.search import MATE, CheckersAlphaBeta, Net
 
 LADDER = (2, 4, 6, 8)
 
@@ -32,36 +33,35 @@ def load_net(path: str) -> Net:
 
 
 class NetSearch:
-    """engine.search-compatible wrapper of the numba alpha-beta on a net: ``search(state)`` returns an
-    ``engine.search.SearchResult`` (value in [-1, 1] from the mover's view, 1000 x net units / 1000;
-    a forced win or loss reads +-1); ``reset()`` clears the transposition table."""
+    """The numba alpha-beta on a net for ``td:`` agents: ``search(state)`` returns its
+    ``SearchResult`` with the value in [-1, 1] from the mover's view (1000 x net units / 1000; a
+    forced win or loss reads +-1, the kernel's integer score stays in ``info["score"]``);
+    ``reset()`` clears the transposition table."""
 
     def __init__(self, game, net: Net | None, depth: int | None = None, time_s: float | None = None,
                  nodes: int | None = None):
         self.game, self.depth, self.time, self.nodes = game, depth, time_s, nodes
         if time_s is not None and depth is not None and depth <= 1:
             self.depth = None           # ply=1 with a time limit: iterate as deep as time allows
-        self.searcher = AlphaBeta(net=net)
+        self.searcher = CheckersAlphaBeta(net, Limits(depth=self.depth, nodes=nodes, time=time_s), game=game)
         self.scale = 1000.0 if net is not None else 100.0
 
     def reset(self) -> None:
         self.searcher.reset()
 
     def to_unit(self, v: int) -> float:
-        from games.checkers.search import MATE
         if v > MATE - 1000:
             return 1.0
         if v < -MATE + 1000:
             return -1.0
         return float(v) / self.scale
 
-    def search(self, state):
-        from engine.search import SearchResult
-        r = self.searcher.search(self.game, state, depth=self.depth, nodes=self.nodes, time_limit=self.time)
+    def search(self, state) -> SearchResult:
+        r = self.searcher.search(state)
         if r.move is None:
             raise TdplayError("checkers search: no legal move in this position")
         v = self.to_unit(r.value)
-        return SearchResult(r.move, v, r.nodes, [(r.move, v)], list(r.pv), r.depth)
+        return SearchResult(r.move, v, r.nodes, [(r.move, v)], list(r.pv), r.depth, {**r.info, "score": r.value})
 
     def analyse(self, state, top: int = 5):
         """Every root move scored by a search one ply shallower (for hints): [(move, value)], best first."""
@@ -75,7 +75,7 @@ class NetSearch:
             else:
                 d = None if self.depth is None else max(1, self.depth - 1)
                 t = None if self.time is None else self.time / max(1, len(g.legal_moves(state)))
-                r = self.searcher.search(g, after, depth=d or (None if t else 4), time_limit=t)
+                r = self.searcher.search(after, Limits(depth=d or (None if t else 4), time=t))
                 v = -self.to_unit(r.value)
             rows.append((m, v))
         rows.sort(key=lambda mv: -mv[1])
@@ -87,17 +87,18 @@ class AlphaBetaAgent:
         if depth is None and time is None and nodes is None:
             depth = 6
         self.depth, self.time, self.nodes = depth, time, nodes
-        self.searcher = AlphaBeta(net=net)
+        self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time))
         parts = [f"depth={depth}" if depth else "", f"time={time}" if time else "", f"nodes={nodes}" if nodes else ""]
         self.name = "alphabeta:" + ",".join(p for p in parts if p) + ("" if label == "material" else f",eval={label}")
         self.last = None
 
     def reset(self, game, player, rng) -> None:
         self.game, self.player = game, player
+        self.searcher.game = game
         self.searcher.reset()
 
     def act(self, state):
-        self.last = self.searcher.search(self.game, state, depth=self.depth, nodes=self.nodes, time_limit=self.time)
+        self.last = self.searcher.search(state)
         if self.last.move is None:
             raise TdplayError("alphabeta: no legal move in this position")
         return self.last.move

@@ -82,13 +82,14 @@ def load_openings(max_abs_score: int | None = None) -> list[list[str]]:
 
 def generate(depth: int = 10) -> list[tuple[list[str], int]]:
     """Every distinct 3-ply opening from the start with its alpha-beta score (for the data file)."""
+    from engine.search import Limits
     from games.checkers import Checkers
-    from games.checkers.search import AlphaBeta
+    from games.checkers.search import CheckersAlphaBeta
 
     g = Checkers()
     s0 = g.new_initial_state()
     rows = []
-    ab = AlphaBeta(tt_bits=18)
+    ab = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=18, game=g)
     for m1 in g.legal_moves(s0):
         s1 = g.afterstate(s0, m1)
         for m2 in g.legal_moves(s1):
@@ -96,7 +97,7 @@ def generate(depth: int = 10) -> list[tuple[list[str], int]]:
             for m3 in g.legal_moves(s2):
                 s3 = g.afterstate(s2, m3)
                 ab.reset()
-                r = ab.search(g, s3, depth=depth)
+                r = ab.search(s3)
                 rows.append(([str(m1), str(m2), str(m3)], r.value))
     return rows
 
@@ -110,11 +111,12 @@ def generate_four_move(seed: int = 1, depth: int = 10, max_abs_score: int = 30,
     ``limit`` stops after that many ballots (the rows are those of the full run's start)."""
     import numpy as np
 
+    from engine.search import Limits
     from games.checkers import Checkers
-    from games.checkers.search import AlphaBeta
+    from games.checkers.search import CheckersAlphaBeta
 
     g = Checkers()
-    ab = AlphaBeta(tt_bits=18)
+    ab = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=18, game=g)
     rng = np.random.default_rng(seed)
     rows = []
     seen: set[str] = set()
@@ -126,7 +128,7 @@ def generate_four_move(seed: int = 1, depth: int = 10, max_abs_score: int = 30,
             if g.to_text(t) in seen:   # a transposition of an earlier row's position
                 continue
             ab.reset()
-            v = ab.search(g, t, depth=depth).value
+            v = ab.search(t).value
             if abs(v) <= max_abs_score:
                 cands.append((str(m), v))
         if not cands:

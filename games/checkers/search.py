@@ -24,12 +24,12 @@ expected result.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, objmode
 
 from engine.game import caused_by_interrupt
+from engine.search import Limits, SearchResult
 from games.checkers import kernels as bb
 from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
 
@@ -528,25 +528,25 @@ class Net:
         return net_batch(np.ascontiguousarray(X, np.float32), self.params, self.sizes)
 
 
-@dataclass
-class SearchResult:
-    move: object            # the best Move (None at a terminal position)
-    value: int              # side to move's view (material units or 1000 x net); MATE - p = win in p plies
-    nodes: int
-    depth: int              # last completed iteration
-    pv: list = field(default_factory=list)
-    seconds: float = 0.0
+class CheckersAlphaBeta:
+    """The numba alpha-beta with the shape of ``engine.search.Search``: built from a ``Net`` (None:
+    the material evaluation) and ``Limits(depth, nodes, time)``, ``search(state) -> SearchResult``;
+    it holds the transposition table and history between calls, ``reset()`` clears them.
 
+    ``result.value`` is the kernel's integer score from the side to move's view (material units or
+    1000 x net; ``MATE - p`` = a win in ``p`` plies), ``result.scores`` the chosen move alone,
+    ``result.depth`` the last completed iteration, ``result.info["seconds"]`` the time it took.
+    ``result.move`` is None at a position without a legal move."""
 
-class AlphaBeta:
-    """Reusable searcher: holds the transposition table, killers and history between calls."""
-
-    def __init__(self, net: Net | None = None, tt_bits: int = 20):
-        self.net = net
-        self.tt_bits = tt_bits
+    def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
+                 game=None):
+        if game is None:
+            from games.checkers.game import Checkers
+            game = Checkers()
+        self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         n = 1 << self.tt_bits
         self.tt_key = np.zeros(n, np.int64)
         self.tt_val = np.zeros(n, np.int32)
@@ -556,8 +556,12 @@ class AlphaBeta:
         self.killers = np.zeros((MAXPLY + 2, 2), np.int64)
         self.history = np.zeros((2, 32 * 32), np.int64)
 
-    def search(self, game, s, depth: int | None = None, nodes: int | None = None,
-               time_limit: float | None = None) -> SearchResult:
+    def search(self, s, limits: Limits | None = None) -> SearchResult:
+        """Search ``s`` within this search's limits (or ``limits`` for this call: the hint's
+        shallower searches share the transposition table)."""
+        game = self.game
+        lim = self.limits if limits is None else limits
+        depth, nodes, time_limit = lim.depth, lim.nodes, lim.time
         if depth is None and nodes is None and time_limit is None:
             depth = 6
         max_depth = min(int(depth), MAXPLY - 2) if depth is not None else MAXPLY - 2
@@ -583,9 +587,9 @@ class AlphaBeta:
             if caused_by_interrupt(e):
                 raise KeyboardInterrupt from None
             raise
-        secs = time.perf_counter() - t0
+        info = {"seconds": time.perf_counter() - t0}
         if idx < 0 or game.outcome(s) is not None:
-            return SearchResult(None, int(val), int(n), int(dd), [], secs)
+            return SearchResult(None, int(val), int(n), [], [], int(dd), info)
         pv_moves = []
         cur = s
         for j in range(int(pvl)):
@@ -610,4 +614,4 @@ class AlphaBeta:
                       np.empty(1, np.int64), 0, False, True)
             target = (int(ob[idx]), int(ow[idx]), int(okk[idx]))
             move = next(m for m, a in game._moves(s).items() if a == target)
-        return SearchResult(move, int(val), int(n), int(dd), pv_moves, secs)
+        return SearchResult(move, int(val), int(n), [(move, int(val))], pv_moves, int(dd), info)

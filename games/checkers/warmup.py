@@ -15,7 +15,8 @@ def warmup(game) -> None:
     from games.checkers.agents import NetSearch
     from games.checkers.kernels import perft
     from games.checkers.learner import CheckersTDLearner
-    from games.checkers.search import AlphaBeta, Net
+    from engine.search import Limits
+    from games.checkers.search import CheckersAlphaBeta, Net
 
     states = play_random_game(game, np.random.default_rng(0))       # move generation, afterstates
     game.encoder().encode(states[:4])                                # checkers32_v1 encoding
@@ -25,7 +26,7 @@ def warmup(game) -> None:
     net = Net.random((4,))
     net.evaluate(game.encoder().encode(states[:2]))
     for evaluation in (None, net):                                   # material and td evaluations
-        AlphaBeta(net=evaluation, tt_bits=8).search(game, s, depth=2)
-        AlphaBeta(net=evaluation, tt_bits=8).search(game, s, time_limit=0.01)
+        CheckersAlphaBeta(evaluation, Limits(depth=2), tt_bits=8, game=game).search(s)
+        CheckersAlphaBeta(evaluation, Limits(depth=None, time=0.01), tt_bits=8, game=game).search(s)
     NetSearch(game, net, depth=2).analyse(s, top=1)                  # play's hint
     CheckersTDLearner(game, hidden=4, depth=1, tt_bits=8, max_plies=40).play_episodes(1, 0)
