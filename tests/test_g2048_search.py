@@ -9,7 +9,8 @@ from engine.registry import load_agent, load_game
 from games.g2048 import kernels as B
 from games.g2048.learner import NTupleLearner
 from games.g2048.ntuple import NTupleNet
-from games.g2048.search import Expectimax
+from engine.search import Limits
+from games.g2048.search import NTupleExpectimax
 from scripts.cli import game_commands
 
 COMMANDS = game_commands("2048")
@@ -55,7 +56,7 @@ def test_expectimax_matches_slow_python(game, trained):
     picks = [b for b in boards if 6 <= B.cells(b).count(0) <= 11][:6]  # a mix of open and crowded boards
     picks.append(int(game.from_text("2 4 2 4\n4 2 4 2\n2 4 2 4\n4 2 . 8").board))  # near the end
     for ply in (1, 2):
-        ex = Expectimax(L.net, ply=ply)
+        ex = NTupleExpectimax(L.net, Limits(depth=ply))
         for b in picks:
             s = game.state(b)
             want = slow_expectimax(game, L.net, s, ply)
@@ -73,7 +74,7 @@ def test_expectimax_ply3_on_one_board(game, trained):
     L, _ = trained
     s = game.from_text("2 4 8 16\n4 8 16 2\n2 . 4 .\n. . 2 .")
     want = slow_expectimax(game, L.net, s, 3)
-    ex = Expectimax(L.net, ply=3)
+    ex = NTupleExpectimax(L.net, Limits(depth=3))
     got = ex.scores(s.board)
     for m, v in want.items():
         assert got[m] == pytest.approx(v, rel=1e-9, abs=1e-6)
@@ -83,7 +84,7 @@ def test_expectimax_ply3_on_one_board(game, trained):
 
 def test_expectimax_bad_params(trained):
     with pytest.raises(TdplayError, match="ply"):
-        Expectimax(trained[0].net, ply=7)
+        NTupleExpectimax(trained[0].net, Limits(depth=7))
 
 
 def test_ntuple_agent_via_registry_plays_legal_moves(game, trained):
@@ -185,7 +186,7 @@ def test_deeper_plies_match_slow_python_on_a_crowded_board(game, trained):
     L, _ = trained
     s = game.from_text("2 4 8 16\n4 8 16 32\n8 16 32 . \n4 2 . 2")
     want = slow_expectimax(game, L.net, s, 4)
-    got = Expectimax(L.net, ply=4).scores(s.board)
+    got = NTupleExpectimax(L.net, Limits(depth=4)).scores(s.board)
     for m, v in want.items():
         assert got[m] == pytest.approx(v, rel=1e-9, abs=1e-6)
 
@@ -204,10 +205,10 @@ def test_depth_by_empty_cells_picks_the_depth_of_the_roots_empty_count(game, tra
     s = game.from_text("2 4 8 16\n4 8 16 2\n2 . 4 .\n. . 2 .")     # 5 empty cells
     assert list(depth_limits("333332", 1)[:7]) == [3, 3, 3, 3, 3, 2, 2]
     assert list(depth_limits("3/3/2", 1)) == [3, 3] + [2] * 14
-    deep = Expectimax(L.net, ply=1, limit="333333").scores(s.board)     # 5 empty -> 3 plies
-    assert deep == Expectimax(L.net, ply=3).scores(s.board)
-    shallow = Expectimax(L.net, ply=3, limit="333332").scores(s.board)  # 5 empty -> 2 plies
-    assert shallow == Expectimax(L.net, ply=2).scores(s.board) and shallow != deep
+    deep = NTupleExpectimax(L.net, Limits(depth=1), limit="333333").scores(s.board)     # 5 empty -> 3 plies
+    assert deep == NTupleExpectimax(L.net, Limits(depth=3)).scores(s.board)
+    shallow = NTupleExpectimax(L.net, Limits(depth=3), limit="333332").scores(s.board)  # 5 empty -> 2 plies
+    assert shallow == NTupleExpectimax(L.net, Limits(depth=2)).scores(s.board) and shallow != deep
     for bad in ("7", "x", "", "3" * 17):
         if bad:
             with pytest.raises(TdplayError, match="limit"):
@@ -229,7 +230,7 @@ def test_downgrading_halves_the_tiles_above_the_highest_gap():
 def test_timed_search_deepens_within_its_time(trained):
     import time
     L, _ = trained
-    ex = Expectimax(L.net, ply=6)
+    ex = NTupleExpectimax(L.net, Limits(depth=6))
     b = int(B.random_boards_kernel(50, 3, B.TABLES)[-1])
     ex.best_move_timed(b, 0.01)                                  # compiled outside the timing
     t = time.perf_counter()

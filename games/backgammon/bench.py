@@ -103,6 +103,7 @@ def speed(model: str | None, hidden: int, positions: int, quick: bool) -> None:
 
 def _fast_search(model: str | None, hidden: int, ply: int, **kw):
     """(search, net label) for the bench: a model file, or an untrained net of ``hidden`` units."""
+    from engine.search import Limits
     from games.backgammon.search import BackgammonSearch
 
     if model is None and os.path.isfile(DEFAULT_MODEL):
@@ -116,7 +117,7 @@ def _fast_search(model: str | None, hidden: int, ply: int, **kw):
         L = BackgammonTDLearner(hidden=hidden, init_seed=0)
         net = (L.W1, L.b1, L.W2, L.b2)
         label = f"untrained 198-{hidden}-5 net (no {DEFAULT_MODEL})"
-    return BackgammonSearch(net, ply, **kw), net, label
+    return BackgammonSearch(net, Limits(depth=ply), **kw), net, label
 
 
 def midgame_positions(n: int, seed: int, search) -> list:

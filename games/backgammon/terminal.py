@@ -215,7 +215,7 @@ class BackgammonTerminal(TerminalPlay):
         rows = list(res.scores[:5])
         depth = getattr(res, "depth", 1)
         seen = {m for m, _ in rows}
-        extra = [(m, v) for m, v in getattr(res, "shallow", []) if m not in seen][:5 - len(rows)]
+        extra = [(m, v) for m, v in res.info.get("shallow", []) if m not in seen][:5 - len(rows)]
         best = rows[0][1]
         lines = [f"{self.agent_name}'s top plays (equity for you, cubeless):"]
         for i, (m, v) in enumerate(rows):

@@ -31,13 +31,14 @@ def speed(quick: bool) -> None:
     """Perft leaves/s and search nodes/s (material eval and a random-weights numba MLP), then training."""
     from games.checkers import Checkers
     from games.checkers.kernels import perft
-    from games.checkers.search import AlphaBeta, Net
+    from engine.search import Limits
+    from games.checkers.search import CheckersAlphaBeta, Net
 
     g = Checkers()
     s = g.new_initial_state()
     perft(s.b, s.w, s.k, s.turn, 2, False)          # compile / load the cache
-    AlphaBeta(tt_bits=10).search(g, s, depth=2)
-    AlphaBeta(net=Net.random((8,)), tt_bits=10).search(g, s, depth=2)
+    CheckersAlphaBeta(None, Limits(depth=2), tt_bits=10, game=g).search(s)
+    CheckersAlphaBeta(Net.random((8,)), Limits(depth=2), tt_bits=10, game=g).search(s)
     depth = 9 if quick else 11
     t0 = time.perf_counter()
     n = int(perft(s.b, s.w, s.k, s.turn, depth, False))
@@ -49,8 +50,8 @@ def speed(quick: bool) -> None:
         nodes, secs = 0, 0.0
         for fen in fens:
             st = g.from_text(fen) if fen else s
-            r = AlphaBeta(net=net).search(g, st, depth=d)
-            nodes, secs = nodes + r.nodes, secs + r.seconds
+            r = CheckersAlphaBeta(net, Limits(depth=d), game=g).search(st)
+            nodes, secs = nodes + r.nodes, secs + r.info["seconds"]
         print(f"search {label}, depth {d} on {len(fens)} positions: {nodes} nodes in {secs:.2f} s = "
               f"{nodes / secs / 1e3:.0f} k nodes/s")
     from games.checkers.learner import CheckersTDLearner

@@ -36,7 +36,8 @@ def speed(quick: bool, patterns: str, seed: int, skip_workers: bool) -> None:
     """Every speed bench, (a) to (d); CPU seconds of this process for (a)-(c), wall seconds for (d)."""
     from games.g2048 import kernels as B
     from games.g2048.learner import NTupleLearner
-    from games.g2048.search import Expectimax
+    from engine.search import Limits
+    from games.g2048.search import NTupleExpectimax
     q = quick
     B.random_games_kernel(2, 0, B.TABLES)
     n = 2000 if q else 20000
@@ -62,7 +63,7 @@ def speed(quick: bool, patterns: str, seed: int, skip_workers: bool) -> None:
           f"{ref:,.0f}, optimised {fast:,.0f} moves/s (medians of {rounds} rounds; x{fast / ref:.2f})")
 
     for ply, games in ((2, 2 if q else 10), (3, 1 if q else 2)):
-        ex = Expectimax(L.net, ply=ply)
+        ex = NTupleExpectimax(L.net, Limits(depth=ply))
         ex.play(1, 0) if ply == 2 else None
         ex.reset()
         t = time.process_time()

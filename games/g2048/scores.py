@@ -1,5 +1,5 @@
 """A 2048 model's score distribution (``tdplay bench 2048 --scores MODEL``): whole games played inside
-numba by ``games.g2048.search.Expectimax``, in seeded chunks, on worker processes side by side, each
+numba by ``games.g2048.search.NTupleExpectimax``, in seeded chunks, on worker processes side by side, each
 chunk appended to a resumable JSONL log. The pool and the log come from the command line
 (``engine.commands.Services``): games do not import eval."""
 from __future__ import annotations
@@ -39,10 +39,11 @@ def _scorer_init(model: str, ply: int, cache_bits: int, net: Any = None, limit: 
     """A scores worker process (or this one, given the loaded ``net``): load the model once and
     compile the search outside the timing."""
     from games.g2048.model import load_model
-    from games.g2048.search import Expectimax
+    from engine.search import Limits
+    from games.g2048.search import NTupleExpectimax
     if net is None:
         net, _ = load_model(model)
-    ex = Expectimax(net, ply=ply, cache_bits=cache_bits, limit=limit, downgrade=downgrade)
+    ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=cache_bits, limit=limit, downgrade=downgrade)
     ex.play(1 if ply <= 3 else 0, 12345)   # deeper: compile only (one game would take minutes)
     ex.reset()
     _SCORER["ex"] = ex
