@@ -7,8 +7,10 @@
   has a ``game_params`` keyword; one that needs the layers above the games (the arena, resumable
   logs, process pools, the self-play trainer) has a ``services`` keyword and is handed a ``Services`` by the command line:
   games import only the engine, so what they use from ``eval`` comes to them this way.
-- ``game.terminal()`` returns the game's ``TerminalPlay`` hooks (engine.terminal) that the one
-  terminal play loop of ``tdplay play GAME`` runs with; ``None`` plays with the generic ``HumanAgent``.
+- ``game.terminal()`` returns the game's ``TerminalPlay`` subclass (engine.terminal), the hooks the one
+  terminal play loop of ``tdplay play GAME`` runs with; ``None``: the loop's generic hooks.
+- ``game.demo(games, seed, services)`` plays the game's part of ``tdplay demo`` with the trainer and
+  the arena of ``services``.
 """
 from __future__ import annotations
 

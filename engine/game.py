@@ -104,6 +104,8 @@ class GameBase:
     # What only some games have is declared by the game, so that eval and scripts keep no table of games:
     # record_formats names the exports of its arena records ("pdn", "mat"); a ``heuristic_agent(**params)``
     # method, where a game has one, builds its hand-written evaluation as the ``heuristic`` agent.
+    # commands(), terminal() and demo() below are what the command line asks a game for (engine.commands,
+    # engine.terminal); a fuller capability protocol for games should take them in beside the others.
     record_formats: tuple[str, ...] = ()
 
     def commands(self) -> dict[str, Any]:
@@ -113,9 +115,9 @@ class GameBase:
         return {}
 
     def terminal(self) -> Any:
-        """The game's hooks for ``tdplay play GAME`` (an ``engine.terminal.TerminalPlay``: its options,
-        board, prompt words, chance entry, result lines), run by the one terminal play loop; default
-        None: the generic loop with ``HumanAgent``'s words."""
+        """The game's hooks for ``tdplay play GAME``: an ``engine.terminal.TerminalPlay`` subclass (its
+        options, board, prompt words, chance entry, result lines) that the one terminal play loop runs;
+        default None: the loop's generic hooks (the board, legal moves, hint, help, quit)."""
         return None
 
     def demo(self, games: int | None, seed: int, services: Any) -> bool:
