@@ -59,8 +59,6 @@ def load_model(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     if len(net.layers) != 2 or cfg.get("hidden") != "sigmoid" or cfg.get("output") != "sigmoid" \
             or cfg["sizes"][0] != K.N_INPUTS or cfg["sizes"][-1] != len(HEADS):
         raise TdplayError(f"{path}: not a 198-H-5 sigmoid backgammon net (sizes {cfg.get('sizes')})")
-    ws = []
-    for layer in net.layers:
-        ws += [np.ascontiguousarray(layer.weight.detach().numpy(), np.float32),
-               np.ascontiguousarray(layer.bias.detach().numpy(), np.float32)]
-    return ws[0], ws[1], ws[2], ws[3], info
+    (W1, b1), (W2, b2) = ((np.ascontiguousarray(layer.weight.detach().numpy(), np.float32),
+                           np.ascontiguousarray(layer.bias.detach().numpy(), np.float32)) for layer in net.layers)
+    return W1, b1, W2, b2, info
