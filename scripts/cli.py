@@ -297,9 +297,12 @@ def cmd_play(argv: list[str]) -> int:
                "adds its own options, prompt words and board).",
                "tdplay play checkers --agent alphabeta:depth=6 --seat 0", _play_help())
     p.add_argument("game", help="GAME or GAME:key=value,... (game parameters)")
-    a, rest = p.parse_known_args(argv)
-    name, params = game_arg(a.game)
-    return play_command(name, [x for x in argv if x != a.game], game_params=params)
+    from engine.registry import game_names
+    named = [i for i, x in enumerate(argv) if x.partition(":")[0].strip() in game_names()]
+    if not named or any(x in ("-h", "--help") for x in argv[:named[0]]):
+        game_arg(p.parse_known_args(argv)[0].game)   # --help, or the one line of a missing or unknown game
+    name, params = game_arg(argv[named[0]])
+    return play_command(name, argv[:named[0]] + argv[named[0] + 1:], game_params=params)
 
 
 def cmd_arena(argv: list[str]) -> int:
