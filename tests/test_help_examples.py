@@ -148,6 +148,11 @@ def test_every_example_runs(examples, tmp_path):
     (tmp_path / "models").symlink_to(ROOT / "models")        # the shipped models, as from the repository
     env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
     everything = [e for found in examples.values() for e in found]
+    # the side-by-side example runs a peer's binary built outside the project (build/tdl2048)
+    if (ROOT / "build" / "tdl2048").exists():
+        (tmp_path / "build").symlink_to(ROOT / "build")
+    else:
+        everything = [e for e in everything if "--vs-tdl2048" not in e]
     order = {"arena": 0, "replay": 2}                     # replays read what the arena examples recorded
     everything.sort(key=lambda e: order.get(_words(e)[0], 1))
     failed = []
