@@ -109,10 +109,9 @@ def make_heuristic_agent(game: Game, **params: str) -> Any:
     has one (``Game.heuristic_agent(**params)``: 2048's one-ply heuristic, checkers' alpha-beta on the
     material evaluation, ``heuristic:depth=N``)."""
     from engine.game import TdplayError
-    factory = getattr(game, "heuristic_agent", None)
-    if factory is None:
-        raise TdplayError(f"{getattr(game, 'name', game)} has no hand-written evaluation to play as 'heuristic'")
-    return factory(**params)
+    if not hasattr(game, "heuristic_agent"):   # a game written to the bare Game protocol
+        raise TdplayError(f"{game.name} has no hand-written evaluation to play as 'heuristic'")
+    return game.heuristic_agent(**params)
 
 
 def build_search(game: Game, evaluate, ply: int, time_s: float | None = None,
@@ -137,18 +136,17 @@ def make_td_agent(game: Game, model: str | None = None, ply: int = 1, time: floa
     from engine.value import load_numba_model, make_evaluator
     ply_n, time_s = ply, time
     if model is None:
-        model = getattr(game, "default_model", None)
+        model = game.default_model if hasattr(game, "default_model") else None
         if model is None:
             raise TdplayError("td agent needs model=PATH")
     net, info = load_numba_model(model, game=game.name)   # numpy weights; torch is not imported
-    encoder_of = getattr(game, "encoder", None)
-    if encoder_of is None:
+    if not hasattr(game, "encoder"):
         raise TdplayError(f"{game.name} has no encoders for torch value nets")
-    encoder = encoder_of(info["encoder"])
+    encoder = game.encoder(info["encoder"])
     # a game may run the whole search in its own kernels (tested equal to the generic search):
     # Game.make_search(net, ply, *, time_s, keep, margin, encoder) -> Search, or None to use ours
-    hook = getattr(game, "make_search", None)
-    search = hook(net, ply_n, time_s=time_s, keep=keep, margin=margin, encoder=info["encoder"]) if hook else None
+    search = (game.make_search(net, ply_n, time_s=time_s, keep=keep, margin=margin, encoder=info["encoder"])
+              if hasattr(game, "make_search") else None)
     if search is None:
         evaluate = make_evaluator(encoder, net)
         search = build_search(game, evaluate, ply_n, time_s, keep, margin)

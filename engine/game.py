@@ -19,8 +19,8 @@ Conventions stated once:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Hashable, Protocol, Sequence, runtime_checkable
+from dataclasses import dataclass, field
+from typing import Any, Callable, Hashable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -68,6 +68,27 @@ class Outcome:
     reason: str
 
 
+@dataclass(frozen=True)
+class OpenSpielInfo:
+    """What OpenSpiel's registration of a game needs beyond the Game protocol (``Game.openspiel_info``)."""
+
+    long_name: str
+    min_utility: float
+    max_utility: float
+    params: dict[str, Any] = field(default_factory=dict)   # its parameters and their defaults
+    actions_per_move: int = 1     # the most sub-actions one full move takes (bounds the game length)
+
+
+@dataclass(frozen=True)
+class RecordExport:
+    """One export format of arena records (``Game.record_exports``): ``write(game, records) -> text``;
+    ``per_pair``: one file per pair of seats (``pair<N><suffix>``), else one file (``games<suffix>``)."""
+
+    write: Callable[[Any, Sequence[dict]], str]
+    suffix: str
+    per_pair: bool = False
+
+
 @runtime_checkable
 class Game(Protocol):
     name: str
@@ -101,30 +122,102 @@ class GameBase:
     num_players = 2
     stochastic = False
     max_game_length = 10_000
-    # What only some games have is declared by the game, so that eval and scripts keep no table of games:
-    # record_formats names the exports of its arena records ("pdn", "mat"); a ``heuristic_agent(**params)``
-    # method, where a game has one, builds its hand-written evaluation as the ``heuristic`` agent.
-    # commands(), terminal() and demo() below are what the command line asks a game for (engine.commands,
-    # engine.terminal); a fuller capability protocol for games should take them in beside the others.
-    record_formats: tuple[str, ...] = ()
+    # ---- capabilities ------------------------------------------------------------------------
+    # What only some games have, declared here once with its default, so that the engine's adapters,
+    # eval and scripts ask the game and keep no table of games (in the spirit of OpenSpiel's
+    # GameType/GameInfo). A game overrides a method where it has logic of its own, or names the object
+    # that provides a capability in ``plugins`` ("module:attr", imported on first use, so that loading
+    # a game stays cheap and its rules module imports none of the modules built on it):
+    #   commands   dict word -> engine.commands.GameCommand: its subcommands (perft, moves, bench ...)
+    #   terminal   an engine.terminal.TerminalPlay subclass: its hooks for ``tdplay play``
+    #   demo       demo(games, seed, services): its part of ``tdplay demo``
+    #   warmup     warmup(game): compile its kernels (``tdplay warmup``)
+    #   codec      codec(game) -> engine.adapters.codec.Codec: fixed actions for OpenSpiel / PettingZoo
+    #   openspiel_bridge   bridge() -> engine.adapters.openspiel_agents.NativeBridge: OpenSpiel's own game
+    #   records    {format: engine.game.RecordExport}: exports of its arena records (PDN, .mat)
+    plugins: dict[str, str] = {}
+    # the default model file of its ``td`` agent (None: ``model=PATH`` is required)
+    default_model: str | None = None
+
+    def plugin(self, capability: str) -> Any:
+        """The object ``plugins[capability]`` names, or None when the game has no such capability."""
+        path = self.plugins.get(capability)
+        if path is None:
+            return None
+        from importlib import import_module
+        module, _, attr = path.partition(":")
+        obj: Any = import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+        return obj
 
     def commands(self) -> dict[str, Any]:
         """The game's own subcommands (``tdplay WORD GAME ...``: perft, moves, bench, convert), word ->
-        ``engine.commands.GameCommand``; ``tdplay WORD --help`` lists the games that have WORD. Default:
-        none. A game imports its command module here, lazily, so that loading the game stays cheap."""
-        return {}
+        ``engine.commands.GameCommand``; ``tdplay WORD --help`` lists the games that have WORD."""
+        return dict(self.plugin("commands") or {})
 
     def terminal(self) -> Any:
         """The game's hooks for ``tdplay play GAME``: an ``engine.terminal.TerminalPlay`` subclass (its
         options, board, prompt words, chance entry, result lines) that the one terminal play loop runs;
-        default None: the loop's generic hooks (the board, legal moves, hint, help, quit)."""
-        return None
+        None: the loop's generic hooks (the board, legal moves, hint, help, quit)."""
+        return self.plugin("terminal")
 
     def demo(self, games: int | None, seed: int, services: Any) -> bool:
         """``tdplay demo``'s part for this game: short matches of its shipped agents (and any training)
         through the arena and trainer in ``services`` (engine.commands.Services); ``games`` None means
-        the game's own default. Returns whether it showed anything; default: nothing to show."""
-        return False
+        the game's own default. Returns whether it showed anything."""
+        show = self.plugin("demo")
+        if show is None:
+            return False
+        show(games, seed, services)
+        return True
+
+    def codec(self) -> Any:
+        """The fixed-action codec (``engine.adapters.codec.Codec``) through which OpenSpiel and
+        PettingZoo see the game's full moves as sub-actions; None if it has none."""
+        make = self.plugin("codec")
+        return make(self) if make is not None else None
+
+    def openspiel_info(self) -> "OpenSpielInfo | None":
+        """How the game is registered with OpenSpiel as ``tdplay_<name>`` (utility bounds, parameters,
+        sub-actions per move); None: not registered. A game with a codec should have one."""
+        return None
+
+    def openspiel_params(self) -> dict[str, Any]:
+        """This instance's values of the parameters ``openspiel_info().params`` declares."""
+        info = self.openspiel_info()
+        return {k: getattr(self, k) for k in (info.params if info else {})}
+
+    def openspiel_bridge(self) -> Any:
+        """The bridge to OpenSpiel's native game of the same rules (engine.adapters.openspiel_agents.
+        NativeBridge), for native agents and cross-checks; None if OpenSpiel has no such game."""
+        make = self.plugin("openspiel_bridge")
+        return make() if make is not None else None
+
+    def record_exports(self) -> dict[str, "RecordExport"]:
+        """The formats its arena records export to (``tdplay arena`` writes them beside the results,
+        ``tdplay replay --export FORMAT`` prints one game): format name -> RecordExport."""
+        return dict(self.plugin("records") or {})
+
+    def summary(self, s: State) -> dict[str, Any]:
+        """Figures of a finished game kept in its tournament record beside the outcome (2048's top
+        tile); JSON numbers only. Default: none."""
+        return {}
+
+    def default_openings(self) -> list[str] | None:
+        """Position texts two-player tournaments start from, one pair of games each, unless the user
+        gives ``--openings`` (checkers' three-move ballots); None: the initial position."""
+        return None
+
+    def make_search(self, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
+                    margin: float | None = None, encoder: str | None = None) -> Any:
+        """A search the game runs in its own kernels for a ``td`` agent's net (tested equal to the generic
+        ``engine.search`` on the same positions), or None to use the generic search."""
+        return None
+
+    def heuristic_agent(self, **params: Any) -> Any:
+        """The game's hand-written evaluation as the ``heuristic`` agent."""
+        raise TdplayError(f"{self.name} has no hand-written evaluation to play as 'heuristic'")
 
     def move_reward(self, s: State, m: Move) -> float:
         return 0.0
@@ -164,9 +257,13 @@ class GameBase:
     def warmup(self) -> None:
         """Compile (or load from the numba cache) the game's kernels on tiny inputs, as ``tdplay
         warmup`` does for every game (engine.kernel_cache). A game with kernels beyond its rules
-        (search, learner, encoding) overrides this to run each of them once; this default plays one
-        random game."""
-        play_random_game(self, np.random.default_rng(0))
+        (search, learner, encoding) names a ``warmup(game)`` that runs each of them once in
+        ``plugins``; the default plays one random game."""
+        run = self.plugin("warmup")
+        if run is not None:
+            run(self)
+        else:
+            play_random_game(self, np.random.default_rng(0))
 
 
 def play_random_game(game: Game, rng: np.random.Generator, max_decisions: int | None = None) -> list[State]:

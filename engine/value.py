@@ -308,7 +308,7 @@ def safe_torch_load(path: str) -> Any:
         raise ModelFileError(f"{path}: unreadable or corrupt file (not a torch archive, or truncated)") from None
     if not any(n.endswith("/data.pkl") for n in names):
         raise ModelFileError(f"{path}: not a torch model or checkpoint file (a zip archive without torch's "
-                             "data.pkl; 2048 models are .npz files for ntuple: agents)")
+                             "data.pkl; n-tuple models are .npz files for ntuple: agents)")
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # truncated zip, bad magic, disallowed pickle global ...

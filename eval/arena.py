@@ -162,7 +162,7 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
     return rows[:keep]
 
 
-def native_match(spec: str, os_game_name: str = "checkers", games: int = 20, sims: int = 100,
+def native_match(spec: str, os_game_name: str, games: int = 20, sims: int = 100,
                  seed: int = 0, uct_c: float = 2.0, progress: Callable[[int, float], None] | None = None) -> dict:
     """A tdplay agent (``spec``) against OpenSpiel's MCTS bot (random rollouts, ``sims`` simulations)
     in OpenSpiel's own game; seats alternate. Returns the tdplay agent's record and score with a

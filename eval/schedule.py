@@ -14,10 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-
-def seed_rng(seed: int, key: Sequence[int]) -> np.random.Generator:
-    """The generator for one spawn key of the root ``SeedSequence(seed)``."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=tuple(int(k) for k in key)))
+from engine.records import seed_rng  # noqa: F401  (the one definition; schedule users import it here)
 
 
 @dataclass(frozen=True)

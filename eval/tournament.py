@@ -105,8 +105,8 @@ class Tournament:
         self.openings = None
         if n == 2:
             ops = config.openings
-            if ops is None and callable(getattr(self.game, "default_openings", None)):
-                ops = list(self.game.default_openings())
+            if ops is None and hasattr(self.game, "default_openings"):
+                ops = self.game.default_openings()
             if ops:
                 for n, t in enumerate(ops, 1):
                     try:

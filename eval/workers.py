@@ -22,13 +22,9 @@ from eval.schedule import Job, seed_rng
 # --- playing one game -------------------------------------------------------------------------------
 
 def _summary(game: Game, s: Any) -> dict[str, Any]:
-    f = getattr(game, "summary", None)
-    if callable(f):
-        return {k: (v.item() if hasattr(v, "item") else v) for k, v in dict(f(s)).items()}
-    mt = getattr(game, "max_tile", None)      # 2048 before it grows summary()
-    if callable(mt):
-        return {"max_tile": int(mt(s))}
-    return {}
+    """The game's figures of a finished game (``Game.summary``) as JSON numbers."""
+    f = getattr(type(game), "summary", None)    # a game written to the bare Game protocol has none
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in dict(game.summary(s)).items()} if f else {}
 
 
 def play_job(game: Game, agents: Sequence[Any], specs: Sequence[str], seed: int, job: Job,

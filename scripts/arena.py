@@ -42,24 +42,18 @@ def label_entries(specs: Sequence[str], vs: str | None = None) -> tuple[list[str
 
 
 def export_games(game, header: dict, records: Sequence[dict], out: str) -> list[str]:
-    """The game's record formats next to the results: PDN (checkers), one Jellyfish .mat per pair
-    (backgammon)."""
-    from eval.records import export_mat, export_pdn
+    """The game's record formats next to the results (``Game.record_exports``): one file, or one per pair."""
     recs = sorted((r for r in records if r["moves"] or not r["length"]), key=lambda r: r["id"])
     if not recs:
         return []
     written = []
-    formats = getattr(game, "record_formats", ())
-    if "pdn" in formats:
-        path = os.path.join(out, "games.pdn")
-        with open(path, "w") as f:
-            f.write(export_pdn(game, recs))
-        written.append(path)
-    if "mat" in formats:
-        for p in sorted({r["pair"] for r in recs}):
-            path = os.path.join(out, f"pair{p}.mat")
+    for fmt, export in sorted(game.record_exports().items()):
+        groups = ([(f"pair{p}", [r for r in recs if r["pair"] == p]) for p in sorted({r["pair"] for r in recs})]
+                  if export.per_pair else [("games", recs)])
+        for stem, group in groups:
+            path = os.path.join(out, stem + export.suffix)
             with open(path, "w") as f:
-                f.write(export_mat(game, [r for r in recs if r["pair"] == p]))
+                f.write(export.write(game, group))
             written.append(path)
     return written
 

@@ -199,7 +199,7 @@ def cmd_train(argv: list[str]) -> int:
         extra = (f"'tdplay train GAME --help' lists GAME's learner settings; games: {', '.join(game_names())}\n\n")
     p = parser("tdplay train", "Train an agent by TD(λ) self-play; checkpoints, resume, metrics, evaluation.",
                example, extra)
-    p.add_argument("game", help="GAME or GAME:key=value,... (game parameters, e.g. checkers:rules=openspiel)")
+    p.add_argument("game", help="GAME or GAME:key=value,... (the game's parameters, e.g. rules=openspiel)")
     p.add_argument("--games", type=COUNT, help="total games of the run (default: the game's own)")
     p.add_argument("--out", help="run folder (checkpoint, metrics.csv, model, learning_curve.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -314,7 +314,7 @@ def cmd_arena(argv: list[str]) -> int:
                "  tdplay arena 2048 --agents random heuristic --games 50 --out runs/arena-2048\n"
                "  tdplay arena backgammon --agents pubeval random --games 40 --bench   # speed-up and overhead\n"
                "  tdplay arena checkers --agents random random --games 10   # an agent against itself: random#1, random#2")
-    p.add_argument("game", help="GAME or GAME:key=value,... (game parameters, e.g. checkers:rules=openspiel)")
+    p.add_argument("game", help="GAME or GAME:key=value,... (the game's parameters, e.g. rules=openspiel)")
     p.add_argument("--agents", nargs="+", required=True, metavar="SPEC", help="agent specs, e.g. random pubeval")
     p.add_argument("--games", type=COUNT, default=None,
                    help="games per pair (one-player games: per agent); default 100, with --sprt at most 10000")
@@ -358,7 +358,7 @@ def cmd_replay(argv: list[str]) -> int:
     p.add_argument("--no-boards", action="store_true", help="moves only")
     p.add_argument("--delay", type=seconds(), default=0.0, help="seconds to pause after each move")
     p.add_argument("--export", metavar="FORMAT",
-                   help="print the game in one of its game's record formats: pdn (checkers), mat (backgammon)")
+                   help="print the game in one of its game's record formats (such as pdn or mat)")
     p.add_argument("--seed", type=SEED, default=None, help="unused: a replay uses the seeds recorded with the game")
     a = p.parse_args(argv)
     path = os.path.join(a.file, "results.jsonl") if os.path.isdir(a.file) else a.file

@@ -10,20 +10,20 @@ from engine.game import CHANCE, TdplayError
 def run_replay(path: str, game_no: int, boards: bool = True, delay: float = 0.0, export: str | None = None,
                stream=None) -> int:
     from engine.registry import load_game
-    from eval.records import describe, export_mat, export_pdn, load_record, replay
+    from eval.records import describe, export_formats, export_records, load_record, replay
     out = stream or sys.stdout
     if delay < 0 or delay != delay:
         raise TdplayError(f"--delay must be a number of seconds >= 0, got {delay}")
     header, rec = load_record(path, game_no)
     game = load_game(header["game"], **header.get("game_params", {}))
-    formats = tuple(getattr(game, "record_formats", ()))
+    formats = export_formats(game)
     if export and export not in formats:
         have = (f"its format{'s' * (len(formats) > 1)}: {', '.join(formats)}" if formats
                 else "it has no export format")
         raise TdplayError(f"--export {export}: {header['game']} records do not export as {export} ({have})")
     rp = replay(game, rec)
     if export:
-        text = export_pdn(game, [rec]) if export == "pdn" else export_mat(game, [rec])
+        text = export_records(game, export, [rec])
         out.write(text)
         return 0 if rp.ok else 1
     print(describe(rec), file=out)

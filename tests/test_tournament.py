@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from engine.game import TdplayError
-from eval.records import export_mat, export_pdn, mat_move, replay
+from engine.records import replay
+from games.backgammon.records import export_mat, mat_move
+from games.checkers.records import export_pdn
 from eval.stats import (SPRT, bootstrap_ratings, elo_from_score, fit_bradley_terry, llr_pentanomial,
                         llr_trinomial, score_from_elo, sprt_bounds)
 from eval.tournament import (RESULTS, Tournament, TournamentConfig, job_for, job_id_of, pairs_of, read_results,

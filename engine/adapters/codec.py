@@ -16,7 +16,6 @@ live in ``games/<game>/codec.py``; ``codec_for(game)`` finds them by game name.
 """
 from __future__ import annotations
 
-from importlib import import_module
 from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
@@ -130,24 +129,9 @@ def action_mask(actions: Sequence[int], n: int) -> np.ndarray:
     return mask
 
 
-_CODECS: dict[str, str | Callable[[Game], Codec]] = {
-    "backgammon": "games.backgammon.codec:BackgammonCodec",
-    "checkers": "games.checkers.codec:CheckersCodec",
-    "2048": "games.g2048.codec:G2048Codec",
-}
-
-
-def register_codec(game_name: str, factory: str | Callable[[Game], Codec]) -> None:
-    """Add a codec for another game (``factory(game) -> Codec`` or a ``"module:attr"`` path)."""
-    _CODECS[game_name] = factory
-
-
 def codec_for(game: Game) -> Codec:
-    factory = _CODECS.get(game.name)
-    if factory is None:
-        raise TdplayError(f"no sub-action codec for game {game.name!r}; have: {', '.join(sorted(_CODECS))}")
-    if isinstance(factory, str):
-        module, _, attr = factory.partition(":")
-        factory = getattr(import_module(module), attr)
-        _CODECS[game.name] = factory
-    return factory(game)
+    """The game's fixed-action codec (``Game.codec``), or one line saying it has none."""
+    codec = game.codec() if hasattr(game, "codec") else None
+    if codec is None:
+        raise TdplayError(f"{game.name} has no fixed-action codec, so OpenSpiel and PettingZoo cannot play it")
+    return codec

@@ -37,8 +37,9 @@ def openspiel_game_for(game: Game):
     import pyspiel
 
     import engine.adapters.openspiel_game  # noqa: F401  (registers the tdplay_* games)
-    params = {"rules": game.rules} if game.name == "checkers" else {}
-    return pyspiel.load_game(f"tdplay_{game.name}", params)
+    if game.openspiel_info() is None:
+        raise TdplayError(f"{game.name} is not registered with OpenSpiel (it declares no openspiel_info)")
+    return pyspiel.load_game(f"tdplay_{game.name}", game.openspiel_params())
 
 
 def mcts_bot(os_game, sims: int, uct_c: float, rollouts: int, rs: np.random.RandomState):
@@ -134,10 +135,10 @@ def native_bridge(os_game_name: str) -> NativeBridge:
     (its ``openspiel_bridge()``, kept with the game's rules in ``games/``)."""
     from engine.registry import load_game
     game = load_game(os_game_name)
-    make = getattr(game, "openspiel_bridge", None)
-    if make is None:
+    bridge = game.openspiel_bridge()
+    if bridge is None:
         raise TdplayError(f"{os_game_name}: no bridge to an OpenSpiel native game")
-    return make()
+    return bridge
 
 
 def native_actions_for(bridge: NativeBridge, st, target) -> list[int]:

@@ -30,14 +30,9 @@ import pyspiel
 from engine.adapters.codec import Turn, codec_for
 from engine.game import CHANCE, TERMINAL
 
-_SPECS: dict[str, dict[str, Any]] = {
-    "tdplay_backgammon": dict(game="backgammon", long="tdplay backgammon", params={},
-                              min_u=-3.0, max_u=3.0, length_factor=3),
-    "tdplay_checkers": dict(game="checkers", long="tdplay checkers (English draughts)",
-                            params={"rules": "wcdf"}, min_u=-1.0, max_u=1.0, length_factor=1),
-    "tdplay_2048": dict(game="2048", long="tdplay 2048", params={}, min_u=0.0, max_u=float(1 << 22),
-                        length_factor=2),
-}
+# tdplay_<game> -> {"game": its tdplay name, "info": its engine.game.OpenSpielInfo}; filled by _register()
+# from every registered game that declares openspiel_info() (and so has a codec)
+_SPECS: dict[str, dict[str, Any]] = {}
 
 
 def _game_type(short_name: str, tg) -> pyspiel.GameType:
@@ -45,7 +40,7 @@ def _game_type(short_name: str, tg) -> pyspiel.GameType:
     one = tg.num_players == 1
     return pyspiel.GameType(
         short_name=short_name,
-        long_name=spec["long"],
+        long_name=spec["info"].long_name,
         dynamics=pyspiel.GameType.Dynamics.SEQUENTIAL,
         chance_mode=(pyspiel.GameType.ChanceMode.EXPLICIT_STOCHASTIC if tg.stochastic
                      else pyspiel.GameType.ChanceMode.DETERMINISTIC),
@@ -58,13 +53,13 @@ def _game_type(short_name: str, tg) -> pyspiel.GameType:
         provides_information_state_tensor=False,
         provides_observation_string=True,
         provides_observation_tensor=True,
-        parameter_specification=dict(spec["params"]))
+        parameter_specification=dict(spec["info"].params))
 
 
 def _tdplay_game(short_name: str, params: dict | None):
     from engine.registry import load_game
     spec = _SPECS[short_name]
-    kw = {k: (params or {}).get(k, v) for k, v in spec["params"].items()}
+    kw = {k: (params or {}).get(k, v) for k, v in spec["info"].params.items()}
     return load_game(spec["game"], **kw)
 
 
@@ -83,10 +78,10 @@ class TdplayOpenSpielGame(pyspiel.Game):
             num_distinct_actions=self.codec.num_actions,
             max_chance_outcomes=self.codec.max_chance_outcomes,
             num_players=tg.num_players,
-            min_utility=spec["min_u"],
-            max_utility=spec["max_u"],
+            min_utility=spec["info"].min_utility,
+            max_utility=spec["info"].max_utility,
             utility_sum=None if tg.num_players == 1 else 0.0,
-            max_game_length=int(tg.max_game_length * spec["length_factor"] + 24))
+            max_game_length=int(tg.max_game_length * spec["info"].actions_per_move + 24))
         super().__init__(_game_type(self.short_name, tg), info, dict(params or {}))
 
     def new_initial_state(self) -> "TdplayOpenSpielState":
@@ -227,13 +222,19 @@ class _Observer:
 
 
 def _register() -> None:
+    """Register ``tdplay_<name>`` with pyspiel for every tdplay game that declares ``openspiel_info()``."""
+    from engine.registry import game_names, load_game
     names = set(pyspiel.registered_names())
-    for short_name, spec in _SPECS.items():
-        if short_name in names:
+    for name in game_names():
+        short_name = f"tdplay_{name}"
+        if short_name in names or short_name in _SPECS:
             continue
-        from engine.registry import load_game
-        tg = load_game(spec["game"])
-        cls = type(f"TdplayGame_{spec['game']}", (TdplayOpenSpielGame,), {"short_name": short_name})
+        tg = load_game(name)
+        info = tg.openspiel_info() if hasattr(tg, "openspiel_info") else None
+        if info is None:
+            continue
+        _SPECS[short_name] = {"game": name, "info": info}
+        cls = type(f"TdplayGame_{name}", (TdplayOpenSpielGame,), {"short_name": short_name})
         globals()[cls.__name__] = cls
         pyspiel.register_game(_game_type(short_name, tg), cls)
 

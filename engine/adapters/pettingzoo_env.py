@@ -156,5 +156,13 @@ class _EnvFamily:
         return f"<tdplay PettingZoo env {self.env_name}>"
 
 
-backgammon_v0 = _EnvFamily("backgammon", "backgammon_v0")
-checkers_v0 = _EnvFamily("checkers", "checkers_v0")
+def __getattr__(attr: str) -> _EnvFamily:
+    """``<game>_v0`` for every registered two-player game with a fixed-action codec (PettingZoo's module
+    naming: ``from engine.adapters.pettingzoo_env import checkers_v0``)."""
+    from engine.registry import game_names, load_game
+    name, sep, version = attr.rpartition("_")
+    if sep and version == "v0" and name in game_names():
+        game = load_game(name)
+        if game.num_players == 2 and game.codec() is not None:
+            return _EnvFamily(name, attr)
+    raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")

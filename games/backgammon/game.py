@@ -53,7 +53,7 @@ from typing import Sequence
 
 import numpy as np
 
-from engine.game import (CHANCE, TERMINAL, GameBase, IllegalMoveError, InvalidPositionError,
+from engine.game import (CHANCE, TERMINAL, GameBase, OpenSpielInfo, IllegalMoveError, InvalidPositionError,
                          Outcome, TdplayError)
 
 from . import kernels as K
@@ -353,7 +353,15 @@ class Backgammon(GameBase):
     num_players = 2
     stochastic = True
     max_game_length = 10_000
-    record_formats = ("mat",)   # Jellyfish .mat, which GNU Backgammon imports
+    plugins = {
+        "commands": "games.backgammon.commands:COMMANDS",
+        "terminal": "games.backgammon.terminal:BackgammonTerminal",
+        "demo": "games.backgammon.strength:demo",
+        "warmup": "games.backgammon.warmup:warmup",
+        "codec": "games.backgammon.codec:BackgammonCodec",
+        "openspiel_bridge": "games.backgammon.openspiel_bridge:BackgammonBridge",
+        "records": "games.backgammon.records:EXPORTS",      # Jellyfish .mat, which GNU Backgammon imports
+    }
     # gnubg-compatible move generator: one play per distinct resulting position
 
     def __init__(self) -> None:
@@ -393,10 +401,10 @@ class Backgammon(GameBase):
             raise TdplayError(f"backgammon has no encoder {name!r}; known: {Tesauro198.name}")
         return Tesauro198()
 
-    def openspiel_bridge(self):
-        """Conversions from OpenSpiel's native ``backgammon``."""
-        from games.backgammon.openspiel_bridge import BackgammonBridge
-        return BackgammonBridge()
+    def openspiel_info(self) -> OpenSpielInfo:
+        """``tdplay_backgammon``: a backgammon (triple game) is worth at most 3; a play of up to four
+        checker steps is at most three sub-actions apart from its last (the codec's plan)."""
+        return OpenSpielInfo(long_name="tdplay backgammon", min_utility=-3.0, max_utility=3.0, actions_per_move=3)
 
     def make_search(self, net, ply: int, *, time_s: float | None = None, keep: int | None = None,
                     margin: float | None = None, encoder: str | None = None):
@@ -408,27 +416,6 @@ class Backgammon(GameBase):
             return None
 
         return make_search(net, ply, time_s=time_s, keep=keep, margin=margin, game=self)
-
-    def commands(self) -> dict:
-        """Its own subcommands (engine.commands): see games.backgammon.commands."""
-        from games.backgammon.commands import COMMANDS
-        return COMMANDS
-
-    def demo(self, games, seed: int, services) -> bool:
-        """Its part of ``tdplay demo``: see games.backgammon.strength.demo."""
-        from games.backgammon.strength import demo
-        demo(games, seed, services)
-        return True
-
-    def terminal(self):
-        """Its hooks for ``tdplay play`` (engine.terminal)."""
-        from games.backgammon.terminal import BackgammonTerminal
-        return BackgammonTerminal
-
-    def warmup(self) -> None:
-        """Compile the move generator, encoding, searches and learners once (games.backgammon.warmup)."""
-        from .warmup import warmup
-        warmup(self)
 
     # --- protocol ------------------------------------------------------------------------------
     def current_player(self, s: State) -> int:

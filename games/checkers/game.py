@@ -40,7 +40,7 @@ from typing import Sequence
 
 import numpy as np
 
-from engine.game import (TERMINAL, GameBase, IllegalMoveError, InvalidPositionError, Outcome, TdplayError)
+from engine.game import (TERMINAL, GameBase, OpenSpielInfo, IllegalMoveError, InvalidPositionError, Outcome, TdplayError)
 from games.checkers import kernels as bb
 
 BLACK, WHITE = 0, 1
@@ -104,6 +104,16 @@ class Checkers(GameBase):
     num_players = 2
     stochastic = False
 
+    plugins = {
+        "commands": "games.checkers.commands:COMMANDS",
+        "terminal": "games.checkers.terminal:CheckersTerminal",
+        "demo": "games.checkers.demo:demo",
+        "warmup": "games.checkers.warmup:warmup",
+        "codec": "games.checkers.codec:CheckersCodec",
+        "openspiel_bridge": "games.checkers.openspiel_bridge:CheckersBridge",   # its rules: rules="openspiel"
+        "records": "games.checkers.records:EXPORTS",        # PDN
+    }
+
     def __init__(self, rules: str = "wcdf"):
         rules = str(rules).lower()
         if rules not in ("wcdf", "openspiel"):
@@ -123,6 +133,11 @@ class Checkers(GameBase):
         from pathlib import Path
         return str(Path(__file__).resolve().parents[2] / "models" / "checkers" / "model.pt")
 
+    def openspiel_info(self) -> OpenSpielInfo:
+        """``tdplay_checkers``: win 1, loss -1, one sub-action per move (the codec names whole moves)."""
+        return OpenSpielInfo(long_name="tdplay checkers (English draughts)", min_utility=-1.0, max_utility=1.0,
+                             params={"rules": "wcdf"})
+
     def make_search(self, net, ply: int, *, time_s: float | None = None, keep: int | None = None,
                     margin: float | None = None, encoder: str | None = None):
         """Hook for ``engine.agents.make_td_agent``: a torch value net (from ``load_model``) searched
@@ -133,29 +148,6 @@ class Checkers(GameBase):
         from games.checkers.model import net_from_torch
         return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
 
-    def commands(self) -> dict:
-        """Its own subcommands (engine.commands): see games.checkers.commands."""
-        from games.checkers.commands import COMMANDS
-        return COMMANDS
-
-    def demo(self, games, seed: int, services) -> bool:
-        """Its part of ``tdplay demo``: see games.checkers.demo.demo."""
-        from games.checkers.demo import demo
-        demo(games, seed, services)
-        return True
-
-    def terminal(self):
-        """Its hooks for ``tdplay play`` (engine.terminal)."""
-        from games.checkers.terminal import CheckersTerminal
-        return CheckersTerminal
-
-    def warmup(self) -> None:
-        """Compile the move generator, perft, encoding, searches and learner once (games.checkers.warmup)."""
-        from games.checkers.warmup import warmup
-        warmup(self)
-
-    record_formats = ("pdn",)
-
     def heuristic_agent(self, **params: str):
         """``heuristic[:depth=N|time=S|nodes=N]``: alpha-beta on the hand-written material evaluation
         (``alphabeta:depth=N`` with ``eval=material``; depth 6 by default)."""
@@ -164,11 +156,6 @@ class Checkers(GameBase):
             raise TdplayError("agent heuristic: the heuristic is the material evaluation; "
                               "for another evaluation use alphabeta:eval=...")
         return make_alphabeta_agent(self, **params)
-
-    def openspiel_bridge(self):
-        """Conversions from OpenSpiel's native ``checkers`` (its rules: ``rules="openspiel"``)."""
-        from games.checkers.openspiel_bridge import CheckersBridge
-        return CheckersBridge()
 
     def default_openings(self) -> list[str]:
         """Match openings as FEN: the 156 ACF three-move ballots in ACF order, then their 156

@@ -34,7 +34,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from engine.game import CHANCE, TERMINAL, GameBase, IllegalMoveError, InvalidPositionError, Outcome, TdplayError
+from engine.game import CHANCE, TERMINAL, GameBase, OpenSpielInfo, IllegalMoveError, InvalidPositionError, Outcome, TdplayError
 from games.g2048 import kernels as B
 
 
@@ -67,38 +67,25 @@ class G2048(GameBase):
     # every move adds 2 or 4 to the tile sum, which is at most 16 * 32768
     max_game_length = 16 * (1 << B.MAX_EXP) // 2
 
+    plugins = {
+        "commands": "games.g2048.commands:COMMANDS",
+        "terminal": "games.g2048.terminal:G2048Terminal",
+        "demo": "games.g2048.demo:demo",
+        "warmup": "games.g2048.warmup:warmup",
+        "codec": "games.g2048.codec:G2048Codec",
+        "openspiel_bridge": "games.g2048.openspiel_bridge:G2048Bridge",
+    }
+
+    def openspiel_info(self) -> OpenSpielInfo:
+        """``tdplay_2048``: the score is at most a little under 2^22; a move and a spawn are two actions."""
+        return OpenSpielInfo(long_name="tdplay 2048", min_utility=0.0, max_utility=float(1 << 22), actions_per_move=2)
+
     # -- cycle ----------------------------------------------------------------------------------
     def heuristic_agent(self, **params: str):
         """``heuristic[:empty=,corner=,mono=]``: the one-ply hand-written evaluation
         (``games.g2048.agents.HeuristicAgent``)."""
         from games.g2048.agents import make_heuristic_agent
         return make_heuristic_agent(self, **params)
-
-    def openspiel_bridge(self):
-        """Conversions from OpenSpiel's native ``2048``."""
-        from games.g2048.openspiel_bridge import G2048Bridge
-        return G2048Bridge()
-
-    def commands(self) -> dict:
-        """Its own subcommands (engine.commands): see games.g2048.commands."""
-        from games.g2048.commands import COMMANDS
-        return COMMANDS
-
-    def demo(self, games, seed: int, services) -> bool:
-        """Its part of ``tdplay demo``: see games.g2048.demo.demo."""
-        from games.g2048.demo import demo
-        demo(games, seed, services)
-        return True
-
-    def terminal(self):
-        """Its hooks for ``tdplay play`` (engine.terminal)."""
-        from games.g2048.terminal import G2048Terminal
-        return G2048Terminal
-
-    def warmup(self) -> None:
-        """Compile the board, n-tuple, search and learner kernels once (games.g2048.warmup)."""
-        from games.g2048.warmup import warmup
-        warmup(self)
 
     def new_initial_state(self, rng: np.random.Generator | None = None) -> G2048State:
         """Two spawned tiles, a decision node. ``rng=None`` draws from fresh OS entropy."""
