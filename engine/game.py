@@ -135,6 +135,10 @@ class GameBase:
     #   codec      codec(game) -> engine.adapters.codec.Codec: fixed actions for OpenSpiel / PettingZoo
     #   openspiel_bridge   bridge() -> engine.adapters.openspiel_agents.NativeBridge: OpenSpiel's own game
     #   records    {format: engine.game.RecordExport}: exports of its arena records (PDN, .mat)
+    #   encoder    encoder(game, name) -> its versioned feature encoder for torch value nets
+    #   make_search        make_search(game, net, ply, *, time_s, keep, margin, encoder) -> a fast search
+    #   heuristic_agent    heuristic_agent(game, **params) -> its hand-written evaluation as an agent
+    #   default_openings   default_openings(game) -> the position texts tournaments start from
     plugins: dict[str, str] = {}
     # the default model file of its ``td`` agent (None: ``model=PATH`` is required)
     default_model: str | None = None
@@ -207,17 +211,30 @@ class GameBase:
     def default_openings(self) -> list[str] | None:
         """Position texts two-player tournaments start from, one pair of games each, unless the user
         gives ``--openings`` (checkers' three-move ballots); None: the initial position."""
-        return None
+        make = self.plugin("default_openings")
+        return make(self) if make is not None else None
+
+    def encoder(self, name: str | None = None) -> Any:
+        """The game's versioned feature encoder by name (the default if None), for torch value nets."""
+        make = self.plugin("encoder")
+        if make is None:
+            raise TdplayError(f"{self.name} has no encoders for torch value nets")
+        return make(self, name)
 
     def make_search(self, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
                     margin: float | None = None, encoder: str | None = None) -> Any:
         """A search the game runs in its own kernels for a ``td`` agent's net (tested equal to the generic
         ``engine.search`` on the same positions), or None to use the generic search."""
-        return None
+        make = self.plugin("make_search")
+        return (make(self, net, ply, time_s=time_s, keep=keep, margin=margin, encoder=encoder)
+                if make is not None else None)
 
     def heuristic_agent(self, **params: Any) -> Any:
         """The game's hand-written evaluation as the ``heuristic`` agent."""
-        raise TdplayError(f"{self.name} has no hand-written evaluation to play as 'heuristic'")
+        make = self.plugin("heuristic_agent")
+        if make is None:
+            raise TdplayError(f"{self.name} has no hand-written evaluation to play as 'heuristic'")
+        return make(self, **params)
 
     def move_reward(self, s: State, m: Move) -> float:
         return 0.0

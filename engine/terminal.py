@@ -21,7 +21,6 @@ from typing import Any, Callable
 
 import numpy as np
 
-from engine.agents import HumanAgent, QuitGame
 from engine.game import CHANCE, TERMINAL, Game, IllegalMoveError, State, TdplayError
 
 QUIT_WORDS = ("quit", "exit", "q")
@@ -227,3 +226,42 @@ def play(session: TerminalPlay) -> int:
         session.stopped("interrupted", s)
     return 0
 
+
+class QuitGame(Exception):
+    """The human typed ``quit`` (or closed the input)."""
+
+
+class HumanAgent:
+    """Terminal player: shows the position and legal moves, re-prompts on bad input with the reason.
+
+    Commands: a move in the game's notation, ``moves`` (list legal moves), ``hint`` (the helper
+    agent's top five), ``help``, ``quit``. Any string is handled; end of input means quit."""
+
+    name = "human"
+
+    def __init__(self, game: Game, hint_agent: Any = None, stdin=None, stdout=None):
+        import sys
+        self.game, self.hint_agent = game, hint_agent
+        self.stdin, self.stdout = stdin or sys.stdin, stdout or sys.stdout
+
+    def reset(self, game: Game, player: int, rng: np.random.Generator) -> None:
+        self.game, self.player, self.rng = game, player, rng
+        if self.hint_agent is not None:
+            self.hint_agent.reset(game, player, rng)
+
+    def act(self, state: State) -> Any:
+        """The move typed at the terminal: the prompt of ``tdplay play`` (engine.terminal), with its words."""
+        session = TerminalPlay(self.game, None, stdin=self.stdin, stdout=self.stdout)
+        session.hinter = self.hint_agent
+        return ask(session, state)
+
+    def hint_text(self, state: State) -> str:
+        if self.hint_agent is None:
+            return "no hint engine configured"
+        if not hasattr(self.hint_agent, "analyse"):   # an agent that only chooses: its choice is the hint
+            name = getattr(self.hint_agent, "name", "the hint agent")
+            return f"{name} plays {self.game.format_move(state, self.hint_agent.act(state))} (it scores no moves)"
+        result = self.hint_agent.analyse(state)
+        rows = [f"  {i + 1}. {self.game.format_move(state, m):<24} {v:+.4f}"
+                for i, (m, v) in enumerate(result.scores[:5])]
+        return "engine's top moves (value for the side to move):\n" + "\n".join(rows)

@@ -8,11 +8,11 @@ a chance node, so an afterstate (after a play, opponent to roll) encodes the opp
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from engine.game import Outcome
+from engine.game import Outcome, TdplayError
 
 from . import kernels as K
 from .game import OPENING, State
@@ -69,3 +69,10 @@ class Tesauro198:
 
     def targets(self, outcome: Outcome, state: State) -> np.ndarray:
         return outcome_targets(outcome)
+
+
+def encoder_for(game: Any, name: str | None = None) -> Tesauro198:
+    """The game's ``encoder`` capability: the versioned encoder by name (default ``tesauro198_v1``)."""
+    if name not in (None, Tesauro198.name):
+        raise TdplayError(f"backgammon has no encoder {name!r}; known: {Tesauro198.name}")
+    return Tesauro198()

@@ -361,6 +361,8 @@ class Backgammon(GameBase):
         "codec": "games.backgammon.codec:BackgammonCodec",
         "openspiel_bridge": "games.backgammon.openspiel_bridge:BackgammonBridge",
         "records": "games.backgammon.records:EXPORTS",      # Jellyfish .mat, which GNU Backgammon imports
+        "encoder": "games.backgammon.encoding:encoder_for",
+        "make_search": "games.backgammon.search:td_search",
     }
     # gnubg-compatible move generator: one play per distinct resulting position
 
@@ -393,29 +395,10 @@ class Backgammon(GameBase):
             dice = (max(a, b), min(a, b))
         return State(bytes(r.astype(np.int8).tobytes()), turn, dice)
 
-    def encoder(self, name: str | None = None):
-        """The versioned encoder by name (default ``tesauro198_v1``)."""
-        from .encoding import Tesauro198
-
-        if name not in (None, Tesauro198.name):
-            raise TdplayError(f"backgammon has no encoder {name!r}; known: {Tesauro198.name}")
-        return Tesauro198()
-
     def openspiel_info(self) -> OpenSpielInfo:
         """``tdplay_backgammon``: a backgammon (triple game) is worth at most 3; a play of up to four
         checker steps is at most three sub-actions apart from its last (the codec's plan)."""
         return OpenSpielInfo(long_name="tdplay backgammon", min_utility=-3.0, max_utility=3.0, actions_per_move=3)
-
-    def make_search(self, net, ply: int, *, time_s: float | None = None, keep: int | None = None,
-                    margin: float | None = None, encoder: str | None = None):
-        """Hook for ``td:`` agents: the numba 1/2/3-ply search on ``net`` (a 198-H-5 sigmoid MLP), or
-        None where it does not apply (then use the generic search). See ``games.backgammon.search``."""
-        from .encoding import Tesauro198
-        from .search import make_search
-        if encoder not in (None, Tesauro198.name):
-            return None
-
-        return make_search(net, ply, time_s=time_s, keep=keep, margin=margin, game=self)
 
     # --- protocol ------------------------------------------------------------------------------
     def current_player(self, s: State) -> int:

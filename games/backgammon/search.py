@@ -481,3 +481,13 @@ def make_search(net: Any, ply: int, *, time_s: float | None = None, keep: int | 
 
 
 DEFAULT_MODEL = "models/backgammon/model.pt"
+
+
+def td_search(game: Any, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
+              margin: float | None = None, encoder: str | None = None) -> BackgammonSearch | None:
+    """The game's ``make_search`` capability for ``td:`` agents: the numba 1/2/3-ply search on ``net``
+    (a 198-H-5 sigmoid MLP on tesauro198), or None where it does not apply (the generic search then)."""
+    from games.backgammon.encoding import Tesauro198
+    if encoder not in (None, Tesauro198.name):
+        return None
+    return make_search(net, ply, time_s=time_s, keep=keep, margin=margin, game=game)

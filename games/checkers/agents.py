@@ -13,10 +13,12 @@ at ``reset``); seat rotation and the ACF opening ballots (``games.checkers.openi
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from engine.game import TdplayError
 from engine.params import Spec, bind, split_items, typed_params
 from engine.search import Limits, SearchResult
+from games.checkers.model import net_from_torch
 from games.checkers.search import MATE, CheckersAlphaBeta, Net
 
 LADDER = (2, 4, 6, 8)
@@ -144,3 +146,21 @@ def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:
 
 def ladder_specs() -> list[str]:
     return [f"alphabeta:depth={d}" for d in LADDER]
+
+
+def td_search(game: Any, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
+              margin: float | None = None, encoder: str | None = None) -> "NetSearch":
+    """The game's ``make_search`` capability for ``td:`` agents: a torch value net (from ``load_model``)
+    searched by the numba alpha-beta, engine.search compatible."""
+    if encoder not in (None, "checkers32_v1"):
+        raise TdplayError(f"checkers: the search reads checkers32_v1 features, not {encoder!r}")
+    return NetSearch(game, net_from_torch(net), depth=ply, time_s=time_s)
+
+
+def make_heuristic_agent(game: Any, **params: str) -> Any:
+    """The game's ``heuristic_agent`` capability, ``heuristic[:depth=N|time=S|nodes=N]``: alpha-beta on
+    the hand-written material evaluation (``alphabeta:depth=N`` with ``eval=material``; depth 6 by default)."""
+    if "eval" in params or "model" in params:
+        raise TdplayError("agent heuristic: the heuristic is the material evaluation; "
+                          "for another evaluation use alphabeta:eval=...")
+    return make_alphabeta_agent(game, **params)

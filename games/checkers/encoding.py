@@ -15,12 +15,12 @@ terminal state's side to move. The same features feed the numba MLP in ``games.c
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from numba import njit
 
-from engine.game import Outcome
+from engine.game import Outcome, TdplayError
 from games.checkers.search import NFEAT, encode_into
 
 
@@ -61,3 +61,10 @@ class Checkers32V1:
 
 
 CHECKERS32_V1 = Checkers32V1()
+
+
+def encoder_for(game: Any, name: str | None = None) -> Checkers32V1:
+    """The game's ``encoder`` capability: only ``checkers32_v1`` exists (the default)."""
+    if name not in (None, Checkers32V1.name):
+        raise TdplayError(f"checkers: unknown encoder {name!r}; known: {Checkers32V1.name}")
+    return Checkers32V1.for_game(game)

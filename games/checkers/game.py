@@ -112,6 +112,10 @@ class Checkers(GameBase):
         "codec": "games.checkers.codec:CheckersCodec",
         "openspiel_bridge": "games.checkers.openspiel_bridge:CheckersBridge",   # its rules: rules="openspiel"
         "records": "games.checkers.records:EXPORTS",        # PDN
+        "encoder": "games.checkers.encoding:encoder_for",
+        "make_search": "games.checkers.agents:td_search",
+        "heuristic_agent": "games.checkers.agents:make_heuristic_agent",
+        "default_openings": "games.checkers.openings:default_openings",
     }
 
     def __init__(self, rules: str = "wcdf"):
@@ -137,32 +141,6 @@ class Checkers(GameBase):
         """``tdplay_checkers``: win 1, loss -1, one sub-action per move (the codec names whole moves)."""
         return OpenSpielInfo(long_name="tdplay checkers (English draughts)", min_utility=-1.0, max_utility=1.0,
                              params={"rules": "wcdf"})
-
-    def make_search(self, net, ply: int, *, time_s: float | None = None, keep: int | None = None,
-                    margin: float | None = None, encoder: str | None = None):
-        """Hook for ``engine.agents.make_td_agent``: a torch value net (from ``load_model``) searched
-        by the numba alpha-beta (``games.checkers.agents.NetSearch``), engine.search compatible."""
-        from games.checkers.agents import NetSearch
-        if encoder not in (None, "checkers32_v1"):
-            raise TdplayError(f"checkers: the search reads checkers32_v1 features, not {encoder!r}")
-        from games.checkers.model import net_from_torch
-        return NetSearch(self, net_from_torch(net), depth=ply, time_s=time_s)
-
-    def heuristic_agent(self, **params: str):
-        """``heuristic[:depth=N|time=S|nodes=N]``: alpha-beta on the hand-written material evaluation
-        (``alphabeta:depth=N`` with ``eval=material``; depth 6 by default)."""
-        from games.checkers.agents import make_alphabeta_agent
-        if "eval" in params or "model" in params:
-            raise TdplayError("agent heuristic: the heuristic is the material evaluation; "
-                              "for another evaluation use alphabeta:eval=...")
-        return make_alphabeta_agent(self, **params)
-
-    def default_openings(self) -> list[str]:
-        """Match openings as FEN: the 156 ACF three-move ballots in ACF order, then their 156
-        four-move extensions (``games.checkers.openings.match_openings``). ``tdplay arena checkers``
-        plays opening k in both games of pair k, colours swapped: 312 games are the ACF deck."""
-        from games.checkers.openings import match_openings
-        return [self.to_text(self.opening_state(moves)) for moves in match_openings()]
 
     def opening_state(self, moves) -> CheckersState:
         """The position after a list of moves (text) from the start, with its draw history."""
@@ -267,14 +245,6 @@ class Checkers(GameBase):
 
     def key(self, s: CheckersState):
         return (s.b, s.w, s.k, s.turn)
-
-    def encoder(self, name: str | None = None):
-        """The versioned feature encoder; only ``checkers32_v1`` exists (the default)."""
-        from games.checkers.encoding import Checkers32V1
-
-        if name not in (None, Checkers32V1.name):
-            raise TdplayError(f"checkers: unknown encoder {name!r}; known: {Checkers32V1.name}")
-        return Checkers32V1.for_game(self)
 
     # ---- notation ---------------------------------------------------------------------------
     def format_move(self, s: CheckersState, m: Move) -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from engine.game import TdplayError
 
@@ -137,3 +138,10 @@ def generate_four_move(seed: int = 1, depth: int = 10, max_abs_score: int = 30,
         seen.add(g.to_text(g.afterstate(s, g.parse_move(s, m))))
         rows.append((b.number, list(b.moves) + [m], v))
     return rows
+
+
+def default_openings(game: Any) -> list[str]:
+    """The game's ``default_openings`` capability, match openings as FEN: the 156 ACF three-move ballots
+    in ACF order, then their 156 four-move extensions (``match_openings``). ``tdplay arena checkers``
+    plays opening k in both games of pair k, colours swapped: 312 games are the ACF deck."""
+    return [game.to_text(game.opening_state(moves)) for moves in match_openings()]

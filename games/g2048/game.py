@@ -74,6 +74,7 @@ class G2048(GameBase):
         "warmup": "games.g2048.warmup:warmup",
         "codec": "games.g2048.codec:G2048Codec",
         "openspiel_bridge": "games.g2048.openspiel_bridge:G2048Bridge",
+        "heuristic_agent": "games.g2048.agents:make_heuristic_agent",
     }
 
     def openspiel_info(self) -> OpenSpielInfo:
@@ -81,12 +82,6 @@ class G2048(GameBase):
         return OpenSpielInfo(long_name="tdplay 2048", min_utility=0.0, max_utility=float(1 << 22), actions_per_move=2)
 
     # -- cycle ----------------------------------------------------------------------------------
-    def heuristic_agent(self, **params: str):
-        """``heuristic[:empty=,corner=,mono=]``: the one-ply hand-written evaluation
-        (``games.g2048.agents.HeuristicAgent``)."""
-        from games.g2048.agents import make_heuristic_agent
-        return make_heuristic_agent(self, **params)
-
     def new_initial_state(self, rng: np.random.Generator | None = None) -> G2048State:
         """Two spawned tiles, a decision node. ``rng=None`` draws from fresh OS entropy."""
         rng = rng if rng is not None else np.random.default_rng()
