@@ -12,7 +12,6 @@ import itertools
 from dataclasses import dataclass
 from typing import Sequence
 
-import numpy as np
 
 from engine.records import seed_rng  # noqa: F401  (the one definition; schedule users import it here)
 
