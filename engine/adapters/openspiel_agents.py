@@ -28,6 +28,7 @@ import numpy as np
 
 from engine.adapters.codec import Turn, codec_for
 from engine.game import Game, TdplayError
+from engine.params import typed_params
 
 SPEC_POSITIONAL = "bot"   # ``openspiel:mcts`` means ``openspiel:bot=mcts``
 
@@ -80,18 +81,15 @@ class OpenSpielBotAgent:
             turn = nxt
 
 
-def make_openspiel_agent(game: Game, bot: str = "mcts", **params: str) -> OpenSpielBotAgent:
+@typed_params("agent openspiel")
+def make_openspiel_agent(game: Game, bot: str = "mcts", sims: int = 100, uct_c: float = 2.0,
+                         rollouts: int = 1) -> OpenSpielBotAgent:
     """``openspiel:bot=mcts,sims=N[,uct_c=C,rollouts=R]`` or ``openspiel:bot=random``."""
-    from engine.registry import Params
-    p = Params("openspiel", params)
     if bot == "mcts":
-        sims, uct_c, rollouts = p.int("sims", 100), p.float("uct_c", 2.0), p.int("rollouts", 1)
-        p.done()
         if sims < 1 or rollouts < 1 or uct_c <= 0:
             raise TdplayError("agent openspiel: sims and rollouts must be >= 1 and uct_c > 0")
         return OpenSpielBotAgent(game, "mcts", sims, uct_c, rollouts)
     if bot == "random":
-        p.done()
         return OpenSpielBotAgent(game, "random")
     raise TdplayError(f"agent openspiel: unknown bot {bot!r}; use mcts or random")
 
