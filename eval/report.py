@@ -92,11 +92,12 @@ def sections(s: Any, markdown: bool = False) -> list[str]:
     if legend(s):
         out += [f"{h}Labels", ""] + legend(s, markdown)
     names, cells = cross_rows(s)
-    what = ("paired score difference (row − column) on the same seeds, 95% CI"
-            if s.num_players == 1 else "score of the row agent (draws ½), 95% CI over game pairs, games")
-    out += [f"{h}Cross-table: {what}", ""]
-    out += _table([""] + names, [[names[i]] + cells[i] for i in range(len(names))], markdown)
-    out.append("")
+    if len(names) > 1:        # one agent alone (a one-player game's single entry) has no one to meet
+        what = ("paired score difference (row − column) on the same seeds, 95% CI"
+                if s.num_players == 1 else "score of the row agent (draws ½), 95% CI over game pairs, games")
+        out += [f"{h}Cross-table: {what}", ""]
+        out += _table([""] + names, [[names[i]] + cells[i] for i in range(len(names))], markdown)
+        out.append("")
     if s.num_players == 1:
         out += [f"{h}Scores (same spawn seeds for every agent)", ""]
         tiles = sorted({t for st in s.solo for t in st.tile_rates if t >= 256})[-5:]

@@ -75,6 +75,14 @@ def test_tile_rates_count_every_game_that_reached_the_tile():
     assert rows["weak"]["≥1024"] == "0.0%"
 
 
+def test_a_single_agent_gets_no_cross_table_and_two_do():
+    one = summarise(solo_header(["strong"]), solo_records([[11, 12, 13]]), bootstrap=0)
+    text = "\n".join(text_tables(one))
+    assert "Cross-table" not in text and "Scores (same spawn seeds" in text
+    two = summarise(solo_header(["strong", "weak"]), solo_records([[11, 12, 13], [9, 10, 11]]), bootstrap=0)
+    assert "Cross-table" in "\n".join(text_tables(two))
+
+
 def test_tile_rates_of_a_real_2048_arena_match_the_final_boards(tmp_path):
     from engine.registry import load_game
     game = load_game("2048")
