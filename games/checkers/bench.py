@@ -11,6 +11,7 @@ def perft_count(g, s, depth: int, divide: bool, unique: bool) -> int:
     """Leaves at ``depth`` plies from ``s`` (with ``divide``, each root move's count printed first); the
     time and speed go to stderr."""
     from games.checkers.kernels import perft
+    perft(s.b, s.w, s.k, s.turn, 1, unique)       # load the kernel outside the timing
     t0 = time.perf_counter()
     if divide and depth >= 1:
         total = 0
@@ -23,7 +24,9 @@ def perft_count(g, s, depth: int, divide: bool, unique: bool) -> int:
     else:
         total = int(perft(s.b, s.w, s.k, s.turn, depth, unique))
     dt = time.perf_counter() - t0
-    print(f"# {dt:.3f} s, {total / max(dt, 1e-9) / 1e6:.1f} M leaves/s", file=sys.stderr)
+    rate = total / max(dt, 1e-9)
+    speed = f"{rate / 1e6:.1f} M" if rate >= 1e6 else f"{rate / 1e3:.1f} k" if rate >= 1e3 else f"{rate:.0f}"
+    print(f"# {dt:.3f} s, {speed} leaves/s", file=sys.stderr)
     return total
 
 
