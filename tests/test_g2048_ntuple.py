@@ -185,6 +185,19 @@ def test_model_round_trip_and_refusals(tmp_path):
     opt.save_model(str(dense16), dtype="float16")
     assert opt_path.stat().st_size < (1 - untouched.mean()) * dense16.stat().st_size * 1.5
 
+    # weights beyond float16's range (a strong TC net's reach 69,000): stored divided by a power of
+    # two, so they come back at float16's precision instead of as infinities
+    big = NTupleNet(TINY)
+    big.weights[:] = np.random.default_rng(4).normal(0, 30000, big.size).astype(np.float32)
+    big.weights[7] = 150000.0
+    for dtype in ("sparse16", "float16"):
+        path = tmp_path / f"big-{dtype}.npz"
+        save_model(str(path), big, dtype=dtype)
+        back, meta_b = load_model(str(path))
+        assert meta_b["scale"] == 4.0 and np.all(np.isfinite(back.weights))
+        np.testing.assert_allclose(back.weights, big.weights, rtol=1e-3, atol=4e-2 * 4)
+    assert "scale" not in load_model(str(sparse))[1]        # nets within range keep the old layout
+
     with pytest.raises(TdplayError, match="expected"):
         load_model(str(p), expect_encoder="ntuple_4x6patt_v1")
     trunc = tmp_path / "trunc.npz"

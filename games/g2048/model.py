@@ -7,7 +7,8 @@ A model is an ``.npz`` archive (``numpy.savez``; never pickled, always read with
   values are widened to float32 on load); or, with ``dtype="sparse16"`` (the shipped models), only the
   weights training ever touched: ``index_gaps`` (uint32 gaps between the indices of the weights
   that differ from ``meta["fill"]``, the value the untouched ones hold: 0, or the optimistic initial
-  value) and ``values`` (their float16 values), zlib-compressed — most of a 16^6 table is never
+  value) and ``values`` (their float16 values, divided by ``meta["scale"]``, a power of two, where a
+  weight is beyond float16's range), zlib-compressed — most of a 16^6 table is never
   visited, so this is about a tenth of the float32 size;
 - ``meta``: UTF-8 JSON as uint8, ``{"format": "tdplay-ntuple", "version": 1, "game": "2048",
   "encoder": "ntuple_4x6patt_v1", "patterns": "012345 ...", "size": N, "config": {...}, ...}``.
@@ -44,6 +45,11 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
     if dtype == "sparse16":
         fill = _fill_value(net.weights)
         meta["fill"] = fill
+    scale = 1.0
+    if dtype in ("float16", "sparse16"):
+        scale = _half_scale(net.weights)
+        if scale != 1.0:                 # files whose weights fit float16 keep the old layout
+            meta["scale"] = scale
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
     path = os.fspath(path)
     tmp = path + ".tmp"
@@ -51,10 +57,24 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         if dtype == "sparse16":
             idx = np.flatnonzero(net.weights != np.float32(fill)).astype(np.int64)
             gaps = np.diff(idx, prepend=0).astype(np.uint32)
-            np.savez_compressed(f, index_gaps=gaps, values=net.weights[idx].astype(np.float16), meta=blob)
+            np.savez_compressed(f, index_gaps=gaps, values=(net.weights[idx] / np.float32(scale)).astype(np.float16),
+                                meta=blob)
+        elif dtype == "float16":
+            np.savez(f, weights=(net.weights / np.float32(scale)).astype(np.float16), meta=blob)
         else:
             np.savez(f, weights=net.weights.astype(dtype, copy=False), meta=blob)
     os.replace(tmp, path)
+
+
+def _half_scale(weights: np.ndarray) -> float:
+    """The power of two that float16 values are stored divided by: 1 while every weight fits float16's
+    range (65,504), else the smallest power of two that brings the largest one within 60,000. A power of
+    two changes only the exponent, so the stored precision is float16's either way."""
+    top = float(np.max(np.abs(weights))) if weights.size else 0.0
+    scale = 1.0
+    while top / scale > 60000.0:
+        scale *= 2.0
+    return scale
 
 
 def _fill_value(weights: np.ndarray) -> float:
@@ -122,8 +142,13 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
         raise TdplayError(f"{path!r} uses features {enc!r}, expected {expect_encoder!r}")
     net = NTupleNet(pats)
     try:
+        scale = meta.get("scale", 1.0)               # files of nets whose weights fit float16: 1
+        if not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
+            raise TdplayError(f"{path!r}: bad weight scale {scale!r}")
         if "weights" in z.files:
             w = z["weights"]
+            if scale != 1.0:
+                w = w.astype(np.float32) * np.float32(scale)
         else:
             gaps, values = z["index_gaps"], z["values"]
             if gaps.shape != values.shape or gaps.dtype != np.uint32 or values.dtype != np.float16:
@@ -135,7 +160,7 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             if not isinstance(fill, (int, float)) or not np.isfinite(fill):
                 raise TdplayError(f"{path!r}: bad fill value {fill!r}")
             w = np.full(net.size, np.float32(fill), np.float32)
-            w[idx] = values
+            w[idx] = values.astype(np.float32) * np.float32(scale)
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r}: weights unreadable, the file is truncated or corrupt ({type(e).__name__})") from None
     if w.dtype not in (np.float32, np.float16) or w.ndim != 1:
