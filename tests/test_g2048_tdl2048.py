@@ -110,6 +110,11 @@ def test_convert_command_goes_both_ways_exactly(tmp_path):
     r = run(str(tmp_path / "m.w"), str(tmp_path / "back.npz"))
     assert r.returncode == 0, r.stderr
     assert np.array_equal(load_model(str(tmp_path / "back.npz"))[0].weights, net.weights)
+    r = run(npz, str(tmp_path / "m16.npz"), "--dtype", "sparse16")     # how shipped models are stored
+    assert r.returncode == 0, r.stderr
+    small, meta16 = load_model(str(tmp_path / "m16.npz"))
+    assert meta16["dtype"] == "sparse16"
+    np.testing.assert_allclose(small.weights, net.weights, rtol=1e-3, atol=0.1)
     r = run(npz, str(tmp_path / "m.txt"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 

@@ -105,14 +105,18 @@ def cmd_convert(argv: list[str]) -> int:
                  "file (either way, by OUT's extension; the weights are copied exactly, float32). A .w file also\n"
                  "plays as it is: ntuple:model=FILE.w.\n\n"
                  "examples:\n  tdplay convert 2048 models/2048/model.npz runs/model.w\n"
-                 "  tdplay convert 2048 runs/model.w runs/model.npz")
+                 "  tdplay convert 2048 runs/model.w runs/model.npz\n"
+                 "  tdplay convert 2048 runs/2048/model.npz runs/2048/shipped.npz --dtype sparse16")
     ap.add_argument("model", help="a tdplay .npz model or a TDL2048 .w file")
     ap.add_argument("out", type=out_file, help="the file to write: .w for TDL2048, .npz for tdplay")
+    ap.add_argument("--dtype", choices=("float32", "float16", "sparse16"), default="float32",
+                    help="a .npz's weights: float32 (exact, the default), float16, or sparse16 (only the weights "
+                         "training touched, float16, compressed: how shipped models are stored)")
     ap.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; conversion is exact")
     args = ap.parse_args(argv)
     try:
         from games.g2048.model import convert_model
-        net = convert_model(args.model, args.out)
+        net = convert_model(args.model, args.out, dtype=args.dtype)
         print(f"{args.model} -> {args.out}: {len(net.patterns)} tuples ({net.pattern_string}), {net.size:,} weights")
     except TdplayError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -173,14 +173,17 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
     return net, meta
 
 
-def convert_model(path: str, out: str) -> NTupleNet:
+def convert_model(path: str, out: str, dtype: str = "float32") -> NTupleNet:
     """Write the net of ``path`` (a tdplay .npz or a TDL2048 .w file) to ``out``: a TDL2048 .w file
-    or a tdplay .npz model by ``out``'s extension, the weights copied exactly (float32)."""
+    or a tdplay .npz model by ``out``'s extension, the weights copied exactly (float32; a .npz may
+    also be written as ``dtype`` float16 or sparse16). A .npz keeps the source's config and counts."""
     net, meta = load_model(path)
     if out.endswith(".w"):
         save_net(net, out)
     elif out.endswith(".npz"):
-        save_model(out, net, config=meta.get("config") or {"converted_from": os.path.abspath(path)})
+        kept = {k: meta[k] for k in ("episodes", "moves") if k in meta}
+        save_model(out, net, config=meta.get("config") or {"converted_from": os.path.abspath(path)}, dtype=dtype,
+                   extra=kept)
     else:
         raise TdplayError(f"{out!r}: the output must end in .w (TDL2048) or .npz (tdplay)")
     return net
