@@ -183,6 +183,23 @@ def _csv(path, head, rows):
         f.write(",".join(head) + "\n" + "".join(",".join(str(x) for x in r) + "\n" for r in rows))
 
 
+def test_learning_curve_of_a_run_with_restarts_shows_the_fresh_games_score(tmp_path, monkeypatch):
+    """With restarts the mean return counts restarted games' prefixes; the fresh games' score is the
+    strength, and a chunk without a fresh game has none to show."""
+    from training.trainer import plot_learning_curve
+    _csv(tmp_path / "metrics.csv", ["games", "seconds", "games_per_s", "mean_return", "mean_length", "td_error",
+                                    "fresh_games", "fresh_score_mean"],
+         [[50, 1.0, 50.0, 9000.0, 140.0, 20.5, 2, 1500.0], [100, 2.0, 50.0, 9500.0, 150.0, 20.0, 0, ""],
+          [150, 3.0, 50.0, 9900.0, 150.0, 19.0, 1, 1700.0]])
+    png = tmp_path / "learning_curve.png"
+    fig = _captured_figure(monkeypatch, lambda: plot_learning_curve(
+        str(tmp_path / "metrics.csv"), str(tmp_path / "none.csv"), str(png), one_player=True))
+    panels = _panels(fig)
+    fresh = next(ax for t, ax in panels.items() if "fresh" in t)
+    assert list(fresh.lines[0].get_ydata()) == [1500.0, 1700.0]
+    assert not any(t == "self-play score per chunk" for t in panels)
+
+
 def test_learning_curve_of_a_one_chunk_2048_run_shows_the_score(tmp_path, monkeypatch):
     from training.trainer import plot_learning_curve
     _csv(tmp_path / "metrics.csv", ["games", "seconds", "games_per_s", "mean_return", "mean_length", "td_error",

@@ -414,7 +414,9 @@ def plot_learning_curve(metrics_path: str, eval_path: str, png: str, one_player:
     panels = []
     if ev:
         panels.append("eval")
-    if one_player:
+    if one_player and "fresh_score_mean" in rows[0]:    # restarts: only games started fresh measure strength
+        panels.append(("fresh_score_mean", "self-play score of fresh games per chunk", "score"))
+    elif one_player:
         panels.append(("mean_return", "self-play score per chunk", "score"))
     panels += [("td_error", "mean |TD error| per chunk", "|TD error|"),
                ("mean_length", "game length per chunk", "moves per game")]
@@ -441,16 +443,18 @@ def plot_learning_curve(metrics_path: str, eval_path: str, png: str, one_player:
                 ax.axhline(0, color="grey", lw=0.5)
         else:
             key, title, ylabel = panel
-            y = np.array([float(r[key]) for r in rows])
-            ax.plot(games, y, marker="o" if few else None, alpha=1.0 if k == 1 else 0.3,
+            y = np.array([float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows])
+            kept = np.isfinite(y)                  # a chunk without a fresh game has no fresh score
+            x, y = games[kept], y[kept]
+            ax.plot(x, y, marker="o" if few else None, alpha=1.0 if k == 1 else 0.3,
                     label="per chunk")
-            if k > 1:
-                ax.plot(games[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"),
+            if k > 1 and len(y) >= k:
+                ax.plot(x[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"),
                         label=f"moving mean of {k} chunks")
                 ax.legend()
             ax.set_title(title)
             ax.set_ylabel(ylabel)
-            if key == "mean_return":
+            if key in ("mean_return", "fresh_score_mean"):
                 ax.yaxis.set_major_formatter(StrMethodFormatter("{x:,.0f}"))
         ax.set_xlabel("games")
         ax.xaxis.set_major_locator(MaxNLocator(5, integer=True))
