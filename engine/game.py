@@ -68,6 +68,20 @@ class Outcome:
     reason: str
 
 
+def resolve(path: str) -> Any:
+    """The object a ``"module:attr.attr"`` path names (an entry point's or a game plugin's), imported now;
+    one line if this installation lacks it."""
+    from importlib import import_module
+    module, _, attr = path.partition(":")
+    try:
+        obj: Any = import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as e:
+        raise TdplayError(f"{path} is not available in this installation ({e})") from None
+    return obj
+
+
 @dataclass(frozen=True)
 class OpenSpielInfo:
     """What OpenSpiel's registration of a game needs beyond the Game protocol (``Game.openspiel_info``)."""
@@ -146,14 +160,7 @@ class GameBase:
     def plugin(self, capability: str) -> Any:
         """The object ``plugins[capability]`` names, or None when the game has no such capability."""
         path = self.plugins.get(capability)
-        if path is None:
-            return None
-        from importlib import import_module
-        module, _, attr = path.partition(":")
-        obj: Any = import_module(module)
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-        return obj
+        return resolve(path) if path is not None else None
 
     def commands(self) -> dict[str, Any]:
         """The game's own subcommands (``tdplay WORD GAME ...``: perft, moves, bench, convert), word ->

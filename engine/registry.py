@@ -14,11 +14,10 @@ random walk is the environment of a textbook experiment, with no decisions to pl
 from __future__ import annotations
 
 import re
-from importlib import import_module
 from importlib.metadata import entry_points
 from typing import Any, Callable
 
-from engine.game import Game, TdplayError
+from engine.game import Game, TdplayError, resolve
 from engine.params import Spec, bind, coerce, expected, parse_spec, split_items
 
 __all__ = ["Params", "Spec", "agent_kinds", "environment_names", "game_names", "game_spec", "load_agent",
@@ -44,17 +43,6 @@ def _load_entry_points() -> None:
         _ENVIRONMENTS.add(ep.name)
     for ep in entry_points(group="tdplay.agents"):
         _AGENT_PATHS.setdefault(ep.name, ep.value)
-
-
-def _resolve(path: str) -> Callable[..., Any]:
-    module, _, attr = path.partition(":")
-    try:
-        obj: Any = import_module(module)
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError) as e:
-        raise TdplayError(f"{path} is not available in this installation ({e})") from None
-    return obj
 
 
 def register_game(name: str, factory: Callable[..., Game]) -> None:
@@ -89,7 +77,7 @@ def _game_factory(name: str) -> Callable[..., Game]:
     if name not in _GAMES:
         if name not in _GAME_PATHS:
             raise TdplayError(f"unknown game {name!r}; known games: {', '.join(game_names())}")
-        _GAMES[name] = _resolve(_GAME_PATHS[name])
+        _GAMES[name] = resolve(_GAME_PATHS[name])
     return _GAMES[name]
 
 
@@ -127,7 +115,7 @@ def load_agent(game: Game, spec: str) -> Any:
     kind, _, rest = spec.strip().partition(":")
     kind = kind.strip()
     if kind not in _AGENTS and kind in _AGENT_PATHS:
-        _AGENTS[kind] = _resolve(_AGENT_PATHS[kind])
+        _AGENTS[kind] = resolve(_AGENT_PATHS[kind])
     # a factory may name the key of a leading bare word: ``openspiel:mcts,sims=50`` = ``bot=mcts,...``
     positional = getattr(_AGENTS.get(kind), "spec_positional", None)
     first = split_items(rest, "agent spec")[0].strip()

@@ -23,8 +23,9 @@ from eval.schedule import Job, seed_rng
 
 def _summary(game: Game, s: Any) -> dict[str, Any]:
     """The game's figures of a finished game (``Game.summary``) as JSON numbers."""
-    f = getattr(type(game), "summary", None)    # a game written to the bare Game protocol has none
-    return {k: (v.item() if hasattr(v, "item") else v) for k, v in dict(game.summary(s)).items()} if f else {}
+    if not hasattr(game, "summary"):             # a game written to the bare Game protocol has none
+        return {}
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in dict(game.summary(s)).items()}
 
 
 def play_job(game: Game, agents: Sequence[Any], specs: Sequence[str], seed: int, job: Job,

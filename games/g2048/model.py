@@ -160,7 +160,7 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             if not isinstance(fill, (int, float)) or not np.isfinite(fill):
                 raise TdplayError(f"{path!r}: bad fill value {fill!r}")
             w = np.full(net.size, np.float32(fill), np.float32)
-            w[idx] = values.astype(np.float32) * np.float32(scale)
+            w[idx] = values if scale == 1.0 else values.astype(np.float32) * np.float32(scale)
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r}: weights unreadable, the file is truncated or corrupt ({type(e).__name__})") from None
     if w.dtype not in (np.float32, np.float16) or w.ndim != 1:

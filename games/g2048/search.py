@@ -273,7 +273,7 @@ class NTupleExpectimax:
         if self.limits.time:
             best, depth = self.best_move_timed(board, float(self.limits.time))
         else:
-            best, depth = self.best_move(board), int(self.limit[_empty_py(board)])
+            best, depth = self.best_move(board), int(self.limit[empty_cells(np.uint64(board))])
         if best < 0:
             raise TdplayError("2048 search: no legal move, the game is over")
         ranked = sorted(((d, float(v)) for d, v in enumerate(self._scores) if v != -np.inf),
@@ -286,7 +286,7 @@ class NTupleExpectimax:
         the board, going one ply deeper only while the last ply's time times its growth over the ply
         before fits in what is left of ``seconds``."""
         deadline = time.perf_counter() + seconds
-        target = int(self.limit[_empty_py(int(board))])
+        target = int(self.limit[empty_cells(np.uint64(board))])
         best, depth, last, growth = -1, 0, 0.0, 8.0
         for ply in range(1, target + 1):
             t = time.perf_counter()
@@ -308,7 +308,3 @@ class NTupleExpectimax:
         play_games_kernel(self.net.weights, self.net.layout(), TABLES, n, seed, self.limit, self.downgrade,
                           *self._args(), s, m, e)
         return s, m, e
-
-
-def _empty_py(board: int) -> int:
-    return sum(1 for i in range(16) if (board >> (4 * i)) & 15 == 0)
