@@ -11,6 +11,7 @@ stops the match.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -140,7 +141,7 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
     holding just ``header``. Refuses a file whose header differs (``what`` names the file, ``kind``
     the run, in the errors); keeps the rows up to the first for which ``in_order(row, i)`` is false
     and rewrites the file without the rest, so that appends continue a valid log. Used by
-    ``tdplay bench 2048 --scores``."""
+    ``native_match``."""
     if not out:
         return []
     first, rows = read_log(out, what, repair=True) if os.path.exists(out) else (None, [])
@@ -163,10 +164,14 @@ def resume_log(out: str | None, header: dict[str, Any], what: str, kind: str,
 
 
 def native_match(spec: str, os_game_name: str, games: int = 20, sims: int = 100,
-                 seed: int = 0, uct_c: float = 2.0, progress: Callable[[int, float], None] | None = None) -> dict:
+                 seed: int = 0, uct_c: float = 2.0, progress: Callable[[int, float], None] | None = None,
+                 openings: Sequence[str] | None = None, out: str | None = None) -> dict:
     """A tdplay agent (``spec``) against OpenSpiel's MCTS bot (random rollouts, ``sims`` simulations)
-    in OpenSpiel's own game; seats alternate. Returns the tdplay agent's record and score with a
-    95% Wilson interval (draws count half)."""
+    in OpenSpiel's own game; seats alternate, and with ``openings`` (position texts) games 2k and
+    2k+1 start from opening k (cycled), one with each colour, as the arena pairs them. With ``out``
+    each game is appended to that JSONL log as it ends and a rerun continues it (every game has its
+    own seed, so a resumed match plays what an unbroken one would). Returns the tdplay agent's
+    record and score with a 95% Wilson interval (draws count half)."""
     import pyspiel
 
     from engine.adapters.openspiel_agents import mcts_bot, native_bridge, play_native
@@ -174,23 +179,36 @@ def native_match(spec: str, os_game_name: str, games: int = 20, sims: int = 100,
     bridge = native_bridge(os_game_name)
     os_game = pyspiel.load_game(os_game_name)
     agent = load_agent(bridge.game, spec)
+    starts = [bridge.game.from_text(text) for text in openings] if openings else None
+    header = {"type": "header", "kind": "native_match", "agent": spec, "game": os_game_name, "sims": sims,
+              "uct_c": uct_c, "seed": seed,
+              "openings": hashlib.sha1("\n".join(openings).encode()).hexdigest()[:16] if openings else None}
+    done = resume_log(out, header, "native match log", "match", lambda row, i: row.get("game") == i)
+    returns_of = [row["return"] for row in done[:games]]
     root = np.random.SeedSequence(seed)
-    w = d = l = 0
     t0 = time.perf_counter()
-    for i in range(games):
+    for i in range(len(returns_of), games):
         rng = np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(i,)))
         rs = np.random.RandomState(int(rng.integers(2 ** 31)))
         bot = mcts_bot(os_game, sims, uct_c, 1, rs)
         seat = i % 2
         seats = [bot, bot]
         seats[seat] = agent
-        returns, _ = play_native(bridge, seats, os_game, rng)
+        start = starts[(i // 2) % len(starts)] if starts else None
+        returns, _ = play_native(bridge, seats, os_game, rng, start=start)
         r = returns[seat]
-        w, d, l = w + (r > 0), d + (r == 0), l + (r < 0)
+        returns_of.append(r)
+        if out:
+            with open(out, "a") as f:
+                f.write(json.dumps({"game": i, "seat": seat, "return": r}) + "\n")
         if progress:
             progress(i, r)
+    w = sum(r > 0 for r in returns_of)
+    d = sum(r == 0 for r in returns_of)
+    l = sum(r < 0 for r in returns_of)
     n = w + d + l
     score = (w + 0.5 * d) / n if n else math.nan
     return {"game": os_game_name, "agent": spec, "opponent": f"open_spiel MCTSBot(sims={sims}, uct_c={uct_c}, "
             "random rollouts)", "games": n, "wins": w, "draws": d, "losses": l, "score": score,
-            "score_ci": wilson_interval(w + 0.5 * d, n), "seconds": round(time.perf_counter() - t0, 1)}
+            "score_ci": wilson_interval(w + 0.5 * d, n), "openings": len(openings) if openings else 0,
+            "seconds": round(time.perf_counter() - t0, 1)}

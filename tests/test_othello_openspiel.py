@@ -85,3 +85,28 @@ def test_pettingzoo_env_passes_api_and_seed_tests():
     seed_test(othello_v0.env, num_cycles=200)
     env.reset(seed=3)
     assert isinstance(env.render(), str)
+
+
+def test_native_state_of_every_stored_opening():
+    """Each balanced opening is set up in OpenSpiel's game (a search over its moves from the start)."""
+    from games.othello.openings import load_openings
+    for text in load_openings()[:200]:
+        s = G.from_text(text)
+        assert BR.to_tdplay(BR.native_state(OS, s)) == s
+
+
+def test_native_match_from_openings_resumes(tmp_path):
+    """Games 2k and 2k+1 start from opening k with the colours swapped; a rerun continues the log and
+    ends where an unbroken match does; another match's log is refused."""
+    from engine.game import TdplayError
+    from eval.arena import native_match
+    from games.othello.openings import load_openings
+    ops = load_openings()[:3]
+    whole = native_match("alphabeta:depth=1", "othello", games=6, sims=5, seed=2, openings=ops)
+    log = tmp_path / "m.jsonl"
+    native_match("alphabeta:depth=1", "othello", games=3, sims=5, seed=2, openings=ops, out=str(log))
+    resumed = native_match("alphabeta:depth=1", "othello", games=6, sims=5, seed=2, openings=ops, out=str(log))
+    assert (resumed["wins"], resumed["draws"], resumed["losses"]) == (whole["wins"], whole["draws"], whole["losses"])
+    assert len(log.read_text().splitlines()) == 7 and whole["openings"] == 3
+    with pytest.raises(TdplayError, match="different match"):
+        native_match("alphabeta:depth=1", "othello", games=6, sims=5, seed=3, openings=ops, out=str(log))

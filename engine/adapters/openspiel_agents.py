@@ -127,6 +127,11 @@ class NativeBridge:
     def new_game(self) -> None:
         pass
 
+    def native_state(self, os_game, s: Any):
+        """A native state of position ``s`` (for matches from set openings); games whose native
+        state cannot be set up from a position say so."""
+        raise TdplayError(f"{self.os_name}: the native game cannot be set up at a given position")
+
 
 def native_bridge(os_game_name: str) -> NativeBridge:
     """The bridge to OpenSpiel's native game of that name, from the tdplay game of the same name
@@ -161,12 +166,13 @@ def native_actions_for(bridge: NativeBridge, st, target) -> list[int]:
 
 
 def play_native(bridge: NativeBridge, seats: Sequence[Any], os_game, rng: np.random.Generator,
-                max_actions: int = 100_000) -> tuple[list[float], int]:
-    """Play one game of OpenSpiel's native game. ``seats[p]`` is a tdplay agent (``act``) or an
-    OpenSpiel bot (``step``). Returns (native returns, our-agent moves played)."""
+                max_actions: int = 100_000, start: Any = None) -> tuple[list[float], int]:
+    """Play one game of OpenSpiel's native game, from its initial state or from our position
+    ``start``. ``seats[p]`` is a tdplay agent (``act``) or an OpenSpiel bot (``step``). Returns
+    (native returns, our-agent moves played)."""
     bridge.new_game()
     g = bridge.game
-    st = os_game.new_initial_state()
+    st = os_game.new_initial_state() if start is None else bridge.native_state(os_game, start)
     for p, agent in enumerate(seats):
         if hasattr(agent, "act"):
             agent.reset(g, p, np.random.default_rng(rng.integers(2 ** 63)))
