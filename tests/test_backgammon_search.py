@@ -17,11 +17,12 @@ from engine.value import NumbaMLP, load_model, make_evaluator  # noqa: E402
 from games.backgammon.search import BackgammonSearch, make_search, weights_of  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def model(tmp_path_factory):
+@pytest.fixture(scope="module", params=["tesauro198_v1", "tesauro200_v2"])
+def model(tmp_path_factory, request):
+    """A small trained net on each encoder (tesauro200_v2's search makes its heads consistent)."""
     from games.backgammon.learner import BackgammonTDLearner
 
-    L = BackgammonTDLearner(hidden=10, init_seed=2)
+    L = BackgammonTDLearner(hidden=10, init_seed=2, encoder=request.param)
     L.play_episodes(200, seed=5)
     path = tmp_path_factory.mktemp("bg") / "h10.pt"
     L.save_model(str(path))
@@ -30,8 +31,8 @@ def model(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def net_eval(model):
-    net, _ = load_model(model, game="backgammon")
-    return net, make_evaluator(G.encoder(), NumbaMLP.from_torch(net))
+    net, info = load_model(model, game="backgammon")
+    return net, make_evaluator(G.encoder(info["encoder"]), NumbaMLP.from_torch(net))
 
 
 def _positions(n, seed=11):
@@ -90,7 +91,7 @@ def test_hook_and_agent(model, net_eval):
     assert make_search(object(), 2) is None
     assert isinstance(G.make_search(net, 3), BackgammonSearch)
     W1, b1, W2, b2 = weights_of(net)
-    assert weights_of(NumbaMLP.from_torch(net))[0].shape == W1.shape == (10, 198)
+    assert weights_of(NumbaMLP.from_torch(net))[0].shape == W1.shape and W1.shape in ((10, 198), (10, 200))
     from engine.registry import load_agent
     agent = load_agent(G, f"td:model={model},ply=2")
     assert isinstance(agent.search, BackgammonSearch)  # the engine's td agent takes the game's fast search
@@ -100,11 +101,12 @@ def test_hook_and_agent(model, net_eval):
         assert agent.act(s) in G.legal_moves(s)
 
 
-def test_learner_agent_is_engine_greedy():
+@pytest.mark.parametrize("encoder", ["tesauro198_v1", "tesauro200_v2"])
+def test_learner_agent_is_engine_greedy(encoder):
     from engine.agents import SearchAgent
     from games.backgammon.learner import BackgammonTDLearner
 
-    L = BackgammonTDLearner(hidden=5, init_seed=1)
+    L = BackgammonTDLearner(hidden=5, init_seed=1, encoder=encoder)
     a = L.make_agent()
     assert isinstance(a, SearchAgent) and isinstance(a.search, Greedy)
     fast = BackgammonSearch((L.W1, L.b1, L.W2, L.b2), Limits(depth=1))

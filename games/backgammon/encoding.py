@@ -1,4 +1,5 @@
-"""The TD-Gammon encoder ``tesauro198_v1`` and the heads' equity reducer.
+"""The TD-Gammon encoder ``tesauro198_v1``, its successor ``tesauro200_v2`` (two backgammon flags and
+consistent heads) and the heads' equity reducer.
 
 Perspective: a fixed player-0 view with two side-to-move units. The value function's heads are
 probabilities from player 0's view, ``HEADS = (win, win_gammon, win_backgammon, lose_gammon,
@@ -54,13 +55,8 @@ class Tesauro198:
     heads = HEADS
 
     def encode(self, states: Sequence[State]) -> np.ndarray:
-        n = len(states)
-        boards = np.empty((n, 2, 25), np.int8)
-        turns = np.empty(n, np.int8)
-        for i, s in enumerate(states):
-            boards[i] = np.frombuffer(s.board, np.int8).reshape(2, 25)
-            turns[i] = 0 if s.turn == OPENING else s.turn
-        out = np.empty((n, self.size), np.float32)
+        boards, turns = _boards(states)
+        out = np.empty((len(states), self.size), np.float32)
         K.encode_batch(boards, turns, out)
         return out
 
@@ -71,8 +67,49 @@ class Tesauro198:
         return outcome_targets(outcome)
 
 
+class Tesauro200(Tesauro198):
+    """``tesauro198_v1``'s inputs and two more, 1 if player 0 / player 1 can still be backgammoned
+    (``kernels.can_be_backgammoned``); its heads are made consistent before use
+    (``kernels.make_consistent``: a gammon never above the win, a backgammon never above the gammon,
+    none once the loser has borne off a checker, none in a race for a side out of the winner's home
+    board) — the inputs and overrides of the published raw-input reference nets."""
+
+    name = "tesauro200_v2"
+    size = K.N_INPUTS_V2
+
+    def encode(self, states: Sequence[State]) -> np.ndarray:
+        boards, turns = _boards(states)
+        out = np.empty((len(states), self.size), np.float32)
+        K.encode_batch(boards, turns, out)
+        return out
+
+    def values(self, heads: np.ndarray, states: Sequence[State]) -> np.ndarray:
+        return equity(consistent_heads(heads, states))
+
+
+def _boards(states: Sequence[State]) -> tuple[np.ndarray, np.ndarray]:
+    n = len(states)
+    boards = np.empty((n, 2, 25), np.int8)
+    turns = np.empty(n, np.int8)
+    for i, s in enumerate(states):
+        boards[i] = np.frombuffer(s.board, np.int8).reshape(2, 25)
+        turns[i] = 0 if s.turn == OPENING else s.turn
+    return boards, turns
+
+
+def consistent_heads(heads: np.ndarray, states: Sequence[State]) -> np.ndarray:
+    """A copy of player-0 heads (n, 5) with the rules of ``kernels.make_consistent`` applied."""
+    y = np.array(heads, dtype=np.float64).reshape(-1, 5)
+    K.consistent_batch(_boards(states)[0], y)
+    return y.reshape(np.shape(heads))
+
+
+ENCODERS = {Tesauro198.name: Tesauro198, Tesauro200.name: Tesauro200}
+
+
 def encoder_for(game: Any, name: str | None = None) -> Tesauro198:
     """The game's ``encoder`` capability: the versioned encoder by name (default ``tesauro198_v1``)."""
-    if name not in (None, Tesauro198.name):
-        raise TdplayError(f"backgammon has no encoder {name!r}; known: {Tesauro198.name}")
-    return Tesauro198()
+    cls = ENCODERS.get(name or Tesauro198.name)
+    if cls is None:
+        raise TdplayError(f"backgammon has no encoder {name!r}; known: {', '.join(ENCODERS)}")
+    return cls()

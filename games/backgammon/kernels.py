@@ -23,6 +23,7 @@ _HASH_MASK = _HASH_SIZE - 1
 # die), the number of plays kept of that class, and the generation that marks the dedup table's live slots
 BEST_CLASS, N_KEPT, GENERATION = 0, 1, 2
 N_INPUTS = 198
+N_INPUTS_V2 = 200         # tesauro200_v2: the 198 and two "can still be backgammoned" flags
 N_HEADS = 5
 
 
@@ -299,11 +300,106 @@ def encode_row(p0, p1, turn, out):
         out[197] = 1.0
 
 
+@njit(cache=True, inline="always")
+def can_be_backgammoned(row):
+    """1 if the player of ``row`` (own numbering) has borne off nothing and has a checker on the bar
+    or in the opponent's home board (own points 19..24): a loss now would be a backgammon."""
+    n = 0
+    for i in range(25):
+        n += row[i]
+    if n < 15:
+        return 0
+    if row[24] > 0:
+        return 1
+    for i in range(18, 24):
+        if row[i] > 0:
+            return 1
+    return 0
+
+
+@njit(cache=True, inline="always")
+def in_contact(p0, p1):
+    """Whether some checker of one side still has to pass one of the other's (no race yet)."""
+    back0 = -1                      # player 0's rearmost checker, in player 0's numbering (24 = bar)
+    for i in range(24, -1, -1):
+        if p0[i] > 0:
+            back0 = i
+            break
+    back1 = -1
+    for i in range(24, -1, -1):
+        if p1[i] > 0:
+            back1 = i
+            break
+    if back0 < 0 or back1 < 0:
+        return False
+    # player 1's rearmost checker on its point back1 + 1 is player 0's point 24 - back1 (index 23 - back1)
+    return back0 > 23 - back1
+
+
+@njit(cache=True)
+def encode_row_v2(p0, p1, turn, out):
+    """tesauro200_v2: ``encode_row``'s 198 inputs, then [198] / [199] = 1 if player 0 / player 1
+    can still be backgammoned (``can_be_backgammoned``)."""
+    encode_row(p0, p1, turn, out)
+    out[198] = can_be_backgammoned(p0)
+    out[199] = can_be_backgammoned(p1)
+
+
+@njit(cache=True, inline="always")
+def encode_into(p0, p1, turn, out):
+    """The encoding the row's length names: 198 (tesauro198_v1) or 200 (tesauro200_v2)."""
+    if out.shape[0] > N_INPUTS:
+        encode_row_v2(p0, p1, turn, out)
+    else:
+        encode_row(p0, p1, turn, out)
+
+
 @njit(cache=True)
 def encode_batch(boards, turns, out):
-    """boards (n, 2, 25) int8 (row p = player p in own numbering), turns (n,) player to move."""
+    """boards (n, 2, 25) int8 (row p = player p in own numbering), turns (n,) player to move;
+    out (n, 198) or (n, 200) picks the encoding."""
     for r in range(boards.shape[0]):
-        encode_row(boards[r, 0], boards[r, 1], turns[r], out[r])
+        encode_into(boards[r, 0], boards[r, 1], turns[r], out[r])
+
+
+@njit(cache=True)
+def make_consistent(p0, p1, y):
+    """The rules every set of heads obeys (tesauro200_v2), applied in place to player-0 heads y:
+    a gammon never more likely than the win, a backgammon never more than the gammon (both sides);
+    no gammon (nor backgammon) for a side whose opponent has borne off a checker; in a race, no
+    backgammon against a side that has no checker on the bar or in the winner's home board."""
+    if y[1] > y[0]:
+        y[1] = y[0]
+    if y[2] > y[1]:
+        y[2] = y[1]
+    lose = 1.0 - y[0]
+    if y[3] > lose:
+        y[3] = lose
+    if y[4] > y[3]:
+        y[4] = y[3]
+    n0 = 0
+    n1 = 0
+    for i in range(25):
+        n0 += p0[i]
+        n1 += p1[i]
+    if n1 < 15:                     # player 1 has borne off: player 0 wins single at most
+        y[1] = 0.0
+        y[2] = 0.0
+    if n0 < 15:
+        y[3] = 0.0
+        y[4] = 0.0
+    if not in_contact(p0, p1):
+        if can_be_backgammoned(p1) == 0:
+            y[2] = 0.0
+        if can_be_backgammoned(p0) == 0:
+            y[4] = 0.0
+
+
+@njit(cache=True)
+def consistent_batch(boards, Y):
+    """``make_consistent`` on each row of heads Y (n, 5) for boards (n, 2, 25)."""
+    for r in range(boards.shape[0]):
+        make_consistent(boards[r, 0], boards[r, 1], Y[r])
 
 
 # --------------------------------------------------------------------------------------------
@@ -509,6 +605,8 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror)
     With lam = 0 the trace-free ``td0_update`` is used (the same step, far cheaper). With ``mirror``
     every update is made a second time on the colour-swapped afterstate towards the colour-swapped
     target (its own traces), which teaches the net the game's colour symmetry and doubles the updates.
+    A net of 200 inputs is on tesauro200_v2: its heads are made consistent (``make_consistent``)
+    before they are compared or used as targets.
 
     Returns (player-0 points, decisions, sum of |delta| over heads and updates, number of updates)."""
     np.random.seed(seed)
@@ -564,10 +662,16 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror)
             X = np.empty((n, D), W1.dtype)
         for m in range(n):
             if turn == 0:
-                encode_row(out_me[m], out_opp[m], 1, X[m])
+                encode_into(out_me[m], out_opp[m], 1, X[m])
             else:
-                encode_row(out_opp[m], out_me[m], 0, X[m])
+                encode_into(out_opp[m], out_me[m], 0, X[m])
         Y = forward(W1, b1, W2, b2, X[:n])
+        if D > N_INPUTS:
+            for m in range(n):
+                if turn == 0:
+                    make_consistent(out_me[m], out_opp[m], Y[m])
+                else:
+                    make_consistent(out_opp[m], out_me[m], Y[m])
         for m in range(n):
             s = 0
             for i in range(25):
@@ -606,9 +710,9 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror)
         x_prev[:] = X[best]
         if mirror:  # the same afterstate with the colours swapped
             if turn == 0:
-                encode_row(out_opp[best], out_me[best], 0, xm_prev)
+                encode_into(out_opp[best], out_me[best], 0, xm_prev)
             else:
-                encode_row(out_me[best], out_opp[best], 1, xm_prev)
+                encode_into(out_me[best], out_opp[best], 1, xm_prev)
         have_prev = True
         board[turn, :] = out_me[best]
         board[1 - turn, :] = out_opp[best]

@@ -1,4 +1,5 @@
-"""TD-Gammon style learner: online TD(lambda) self-play on a 198-H-5 sigmoid MLP, in numba.
+"""TD-Gammon style learner: online TD(lambda) self-play on a 198-H-5 (or 200-H-5, ``encoder=tesauro200_v2``)
+sigmoid MLP, in numba.
 
 Defaults: H = 80 hidden units, lambda = 0.7, alpha = 0.1 decaying.
 
@@ -28,26 +29,29 @@ from engine.game import TdplayError
 from engine.learner import EpisodeStats
 
 from . import kernels as K
-from .encoding import HEADS, Tesauro198
+from .encoding import ENCODERS, HEADS, Tesauro198
 from .model import load_model, save_model
 from .game import INITIAL_BOARD, Backgammon
 
 
 class BackgammonTDLearner:
     game_name = "backgammon"
-    encoder_name = Tesauro198.name
 
     def __init__(self, hidden: int = 80, alpha: float = 0.1, lam: float = 0.7,
                  alpha_halflife: float = 100_000, alpha_min: float = 0.01, epsilon: float = 0.0,
                  init_seed: int = 0, init_scale: float = 0.1, mirror: bool = False,
-                 start_from: str = ""):
+                 start_from: str = "", encoder: str = Tesauro198.name):
         if hidden < 1 or not 0 <= lam <= 1 or alpha <= 0 or not 0 <= epsilon <= 1:
             raise TdplayError("bad learner parameters (need hidden >= 1, alpha > 0, 0 <= lam, epsilon <= 1)")
+        if encoder not in ENCODERS:
+            raise TdplayError(f"backgammon learner: no encoder {encoder!r}; known: {', '.join(ENCODERS)}")
+        self.encoder_name = encoder
+        self.encoder = ENCODERS[encoder]()
         self.hidden, self.alpha0, self.lam = int(hidden), float(alpha), float(lam)
         self.alpha_halflife, self.alpha_min, self.epsilon = float(alpha_halflife), float(alpha_min), float(epsilon)
         self.init_seed, self.init_scale = int(init_seed), float(init_scale)
         rng = np.random.default_rng(init_seed)
-        H, D = self.hidden, K.N_INPUTS
+        H, D = self.hidden, self.encoder.size
         self.W1 = (rng.uniform(-1, 1, (H, D)) * init_scale).astype(np.float32)
         self.b1 = np.zeros(H, np.float32)
         self.W2 = (rng.uniform(-1, 1, (len(HEADS), H)) * init_scale).astype(np.float32)
@@ -100,8 +104,9 @@ class BackgammonTDLearner:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         cfg = state.get("config", {})
-        if cfg.get("encoder", self.encoder_name) != self.encoder_name:
-            raise TdplayError(f"checkpoint encoder {cfg.get('encoder')!r} != {self.encoder_name!r}")
+        if cfg.get("encoder", Tesauro198.name) != self.encoder_name:
+            raise TdplayError(f"checkpoint encoder {cfg.get('encoder')!r} != {self.encoder_name!r} "
+                              "(set encoder= as the run that wrote it)")
         W1 = np.asarray(state["W1"], np.float32)
         if W1.shape != self.W1.shape:
             raise TdplayError(f"checkpoint hidden size {W1.shape[0]} != {self.hidden}")
@@ -113,15 +118,15 @@ class BackgammonTDLearner:
 
     def make_agent(self):
         """The learner's current net as a 1-ply agent: the engine's one greedy path,
-        ``SearchAgent(game, Greedy(game, make_evaluator(tesauro198, NumbaMLP(weights))))``."""
+        ``SearchAgent(game, Greedy(game, make_evaluator(encoder, NumbaMLP(weights))))``."""
         from engine.agents import SearchAgent
         from engine.search import Greedy
         from engine.value import NumbaMLP, make_evaluator
 
         game = Backgammon()
-        net = NumbaMLP([K.N_INPUTS, self.hidden, len(HEADS)], "sigmoid", "sigmoid",
+        net = NumbaMLP([self.encoder.size, self.hidden, len(HEADS)], "sigmoid", "sigmoid",
                        [self.W1, self.b1, self.W2, self.b2])
-        return SearchAgent(game, Greedy(game, make_evaluator(Tesauro198(), net)), name="td-greedy")
+        return SearchAgent(game, Greedy(game, make_evaluator(self.encoder, net)), name="td-greedy")
 
     def save_model(self, path: str) -> None:
         save_model(path, self.W1, self.b1, self.W2, self.b2,
@@ -146,6 +151,8 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         init_scale: the initial weights are uniform in [-init_scale, init_scale]
         mirror: repeat every update on the colour-swapped position and target
         start_from: a model file whose weights the run starts from (with a new step-size schedule)
+        encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and
+            consistent heads: gammon <= win, none once the loser has borne off, ...)
 
     example: tdplay train backgammon --games 20000 --set lam=0 --out runs/bg-td0 --eval-every 5000
     """

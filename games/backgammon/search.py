@@ -1,5 +1,5 @@
-"""Fast 1-, 2- and 3-ply search for backgammon: move generation, encoding and the 198-H-5 forward
-pass all in numba, on the same weights as the generic ``td:`` agent.
+"""Fast 1-, 2- and 3-ply search for backgammon: move generation, encoding and the 198-H-5 (or
+200-H-5, tesauro200_v2 with its consistent heads) forward pass all in numba, on the same weights as the generic ``td:`` agent.
 
 Ply convention (engine.search): **1-ply** = greedy over afterstates; **2-ply** = for each kept
 candidate, the average over the 21 distinct rolls of the opponent's best 1-ply reply; **3-ply** =
@@ -63,6 +63,7 @@ class SearchWorkspace(NamedTuple):
     hidden: np.ndarray        # (H,) float64: hidden activations
     order: np.ndarray         # (cap,) int64: filter order scratch
     nodes: np.ndarray         # (1,) int64: net evaluations so far
+    heads: np.ndarray         # (5,) float64: one evaluation's heads (made consistent on tesauro200_v2)
 
 
 def make_workspace(hidden: int) -> SearchWorkspace:
@@ -76,7 +77,8 @@ def make_workspace(hidden: int) -> SearchWorkspace:
         stk_opp=np.zeros((L, 5, 25), np.int8), src=np.zeros((L, 5), np.int64),
         anych=np.zeros((L, 5), np.bool_), steps=np.zeros((L, 4, 2), np.int8), dice=np.zeros((L, 4), np.int64),
         pre=np.zeros((1 + L, hidden), np.float64), values=np.zeros((L, cap), np.float64),
-        hidden=np.zeros(hidden, np.float64), order=np.zeros(cap, np.int64), nodes=np.zeros(1, np.int64))
+        hidden=np.zeros(hidden, np.float64), order=np.zeros(cap, np.int64), nodes=np.zeros(1, np.int64),
+        heads=np.zeros(5, np.float64))
 
 
 @njit(cache=True)
@@ -136,6 +138,11 @@ def _pre_full(W1T, b1, p0, p1, to_move, acc):
     if n1 < 15:
         _add_row(W1T, 195, (15 - n1) / 15.0, acc)
     _add_row(W1T, 196 if to_move == 0 else 197, 1.0, acc)
+    if W1T.shape[0] > K.N_INPUTS:     # tesauro200_v2's flags
+        if K.can_be_backgammoned(p0):
+            _add_row(W1T, 198, 1.0, acc)
+        if K.can_be_backgammoned(p1):
+            _add_row(W1T, 199, 1.0, acc)
 
 
 @njit(cache=True)
@@ -173,22 +180,30 @@ def _pre_delta(W1T, base, b0, b1r, p0, p1, acc):
         _add_row(W1T, 194, (p1[24] - b1r[24]) / 2.0, acc)
     if t1 != s1:
         _add_row(W1T, 195, (s1 - t1) / 15.0, acc)
+    if W1T.shape[0] > K.N_INPUTS:     # tesauro200_v2's flags
+        f = K.can_be_backgammoned(p0) - K.can_be_backgammoned(b0)
+        if f != 0:
+            _add_row(W1T, 198, float(f), acc)
+        f = K.can_be_backgammoned(p1) - K.can_be_backgammoned(b1r)
+        if f != 0:
+            _add_row(W1T, 199, float(f), acc)
 
 
 @njit(cache=True, fastmath=True)
-def _equity_of_pre(W2, b2, acc, h):
-    """Player-0 equity from hidden pre-activations: sigmoid hidden, five sigmoid heads."""
+def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
+    """Player-0 equity of position (p0, p1) from its hidden pre-activations: sigmoid hidden, five
+    sigmoid heads (into ``y``), made consistent first when ``consistent`` (tesauro200_v2)."""
     H = acc.shape[0]
     for j in range(H):
         h[j] = 1.0 / (1.0 + np.exp(-acc[j]))
-    eq = -1.0
     for k in range(5):
         a = b2[k]
         for j in range(H):
             a += W2[k, j] * h[j]
-        y = 1.0 / (1.0 + np.exp(-a))
-        eq += 2.0 * y if k == 0 else (y if k < 3 else -y)
-    return eq
+        y[k] = 1.0 / (1.0 + np.exp(-a))
+    if consistent:
+        K.make_consistent(p0, p1, y)
+    return 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
 
 
 @njit(cache=True)
@@ -201,12 +216,13 @@ def _after_value0(W1T, b1, W2, b2, ws, me, opp, mover):
         pts = K._result_points(me, opp)
         return float(pts) if mover == 0 else -float(pts)
     acc = ws.pre[0]
+    cons = W1T.shape[0] > K.N_INPUTS
+    ws.nodes[0] += 1
     if mover == 0:
         _pre_full(W1T, b1, me, opp, 1, acc)
-    else:
-        _pre_full(W1T, b1, opp, me, 0, acc)
-    ws.nodes[0] += 1
-    return _equity_of_pre(W2, b2, acc, ws.hidden)
+        return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, me, opp, cons)
+    _pre_full(W1T, b1, opp, me, 0, acc)
+    return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, opp, me, cons)
 
 
 @njit(cache=True)
@@ -219,6 +235,7 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
     base = ws.pre[1 + lv]
     acc = ws.pre[0]
     h = ws.hidden
+    cons = W1T.shape[0] > K.N_INPUTS
     if mover == 0:
         _pre_full(W1T, b1, me, opp, 1, base)
     else:
@@ -235,9 +252,10 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
             continue
         if mover == 0:
             _pre_delta(W1T, base, me, opp, nme, nopp, acc)
+            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nme, nopp, cons)
         else:
             _pre_delta(W1T, base, opp, me, nopp, nme, acc)
-        vals[k] = _equity_of_pre(W2, b2, acc, h)
+            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nopp, nme, cons)
     ws.nodes[0] += n
 
 
@@ -354,7 +372,7 @@ def afterstate_values(W1T, b1, W2, b2, ws, boards, mover, ply, keep, margin, rd1
 # the Search-compatible class
 # --------------------------------------------------------------------------------------------
 def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(W1, b1, W2, b2) float64 of a 198-H-5 sigmoid MLP given as a torch ``build_mlp`` net, an
+    """(W1, b1, W2, b2) float64 of a 198-H-5 (tesauro198_v1) or 200-H-5 (tesauro200_v2) sigmoid MLP given as a torch ``build_mlp`` net, an
     ``engine.value.NumbaMLP`` or a 4-tuple of arrays; None if it is some other network."""
     if isinstance(net, (tuple, list)) and len(net) == 4:
         ws = [np.ascontiguousarray(np.asarray(w, np.float64)) for w in net]
@@ -379,7 +397,7 @@ def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     else:
         return None
     W1, b1, W2, b2 = ws
-    if W1.ndim != 2 or W1.shape[1] != K.N_INPUTS or W2.shape != (5, W1.shape[0]) \
+    if W1.ndim != 2 or W1.shape[1] not in (K.N_INPUTS, K.N_INPUTS_V2) or W2.shape != (5, W1.shape[0]) \
             or b1.shape != (W1.shape[0],) or b2.shape != (5,):
         return None
     return W1, b1, W2, b2
@@ -387,7 +405,7 @@ def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 class BackgammonSearch:
     """The whole 1/2/3-ply expectimax in numba, with the shape of ``engine.search.Search``: built from
-    a 198-H-5 net and ``Limits(depth=ply)`` (depth only: 1, 2 or 3), ``search(state) -> SearchResult``,
+    a 198-H-5 or 200-H-5 net (the input count names the encoder) and ``Limits(depth=ply)`` (depth only: 1, 2 or 3), ``search(state) -> SearchResult``,
     ``reset()``.
 
     ``result.scores`` ranks the root candidates searched at full depth (mover's view, best first),
@@ -398,7 +416,7 @@ class BackgammonSearch:
                  deep_margin: float | None = DEEP_MARGIN, game: Any = None):
         ws = weights_of(net)
         if ws is None:
-            raise TdplayError("the fast backgammon search needs a 198-H-5 sigmoid net")
+            raise TdplayError("the fast backgammon search needs a 198-H-5 or 200-H-5 sigmoid net")
         if limits.time is not None or limits.nodes is not None:
             raise TdplayError("the fast backgammon search is limited by depth only; "
                               "engine.search.Expectimax takes time and node limits")
@@ -486,8 +504,10 @@ DEFAULT_MODEL = "models/backgammon/model.pt"
 def td_search(game: Any, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
               margin: float | None = None, encoder: str | None = None) -> BackgammonSearch | None:
     """The game's ``make_search`` capability for ``td:`` agents: the numba 1/2/3-ply search on ``net``
-    (a 198-H-5 sigmoid MLP on tesauro198), or None where it does not apply (the generic search then)."""
-    from games.backgammon.encoding import Tesauro198
-    if encoder not in (None, Tesauro198.name):
+    (a 198-H-5 sigmoid MLP on tesauro198_v1 or 200-H-5 on tesauro200_v2), or None where it does not
+    apply (the generic search then)."""
+    from games.backgammon.encoding import ENCODERS
+    ws = weights_of(net)   # its input count names the encoder; a named one must agree
+    if ws is None or (encoder is not None and (encoder not in ENCODERS or ENCODERS[encoder].size != ws[0].shape[1])):
         return None
     return make_search(net, ply, time_s=time_s, keep=keep, margin=margin, game=game)
