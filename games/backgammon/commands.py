@@ -6,15 +6,19 @@
     tdplay bench backgammon --quick
     tdplay bench backgammon --search-only --model models/backgammon/model.pt
     tdplay bench backgammon --strength models/backgammon/model.pt --games 10000 --ply 1 --vs pubeval
+    tdplay bearoff backgammon --position 3,2,2,0,0,1
 """
 from __future__ import annotations
 
+import argparse
+import os
 import sys
+import time
 from typing import Callable
 
 from engine.commands import Services
 from engine.game import TdplayError
-from engine.inputs import COUNT, SEED, Parser, out_dir
+from engine.inputs import COUNT, SEED, Parser, out_dir, out_file
 
 
 def _strip(argv: list[str]) -> list[str]:
@@ -103,4 +107,61 @@ def cmd_bench(argv: list[str], services: Services) -> int:
         return 2
 
 
-COMMANDS: dict[str, Callable[..., int]] = {"moves": cmd_moves, "bench": cmd_bench}
+def _bearoff_counts(text: str) -> list[int]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 6 or not all(p.isascii() and p.isdigit() for p in parts):
+        raise TdplayError(f"bad position {text!r}: expected six checker counts for points 1..6, e.g. 3,2,2,0,0,1")
+    counts = [int(p) for p in parts]
+    if sum(counts) > 15:
+        raise TdplayError(f"bad position {text!r}: {sum(counts)} checkers, at most 15")
+    return counts
+
+
+def cmd_bearoff(argv: list[str]) -> int:
+    ap = Parser(
+        prog="tdplay bearoff backgammon",
+        description="The exact one-sided bearoff database (games.backgammon.bearoff): the expected number of\n"
+                    "rolls to bear off a home-board position of up to 15 checkers and the distribution of the\n"
+                    "number of rolls, playing to minimise the expected rolls.",
+        epilog="examples:\n  tdplay bearoff backgammon --position 3,2,2,0,0,1\n"
+               "  tdplay bearoff backgammon --build bearoff_os15.npz",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--position", metavar="COUNTS",
+                    help="checkers on points 1..6 (point 1 is next to off), six comma-separated counts, e.g. 3,2,2,0,0,1")
+    ap.add_argument("--build", metavar="OUT.npz", help="build the full table (54,264 positions) and save it to OUT.npz")
+    try:
+        args = ap.parse_args(_strip(argv))
+        if args.position is None and args.build is None:
+            raise TdplayError("nothing to do: give --position COUNTS and/or --build OUT.npz (see --help)")
+        counts = _bearoff_counts(args.position) if args.position is not None else None
+        from games.backgammon import bearoff
+
+        if args.build is not None:
+            out_file(args.build, "--build")
+            start = time.perf_counter()
+            table = bearoff.build_bearoff()
+            built = time.perf_counter() - start
+            os.makedirs(os.path.dirname(os.path.abspath(args.build)), exist_ok=True)
+            bearoff.save_bearoff(args.build, table)
+            print(f"built {len(table.expected):,} positions in {built:.1f} s; wrote {args.build} "
+                  f"({os.path.getsize(args.build) / 1e6:.1f} MB)")
+        else:
+            table = bearoff.bearoff_table()
+        if counts is not None:
+            dist = bearoff.roll_distribution(counts, table)
+            pips = sum((i + 1) * c for i, c in enumerate(counts))
+            print(f"position {','.join(map(str, counts))} (points 1..6): {sum(counts)} checker(s), {pips} pips, "
+                  f"expected rolls {bearoff.expected_rolls(counts, table):.6f}")
+            print("rolls  probability  cumulative")
+            total = 0.0
+            for n, p in enumerate(dist):
+                if p > 0:
+                    total += p
+                    print(f"{n:>5}  {p:11.9f}  {total:10.9f}")
+        return 0
+    except TdplayError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+COMMANDS: dict[str, Callable[..., int]] = {"moves": cmd_moves, "bench": cmd_bench, "bearoff": cmd_bearoff}
