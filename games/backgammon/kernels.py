@@ -592,6 +592,102 @@ def _targets_into(winner, pts, out):
 
 
 @njit(cache=True, fastmath=True)
+def choose_play(W1, b1, W2, b2, X, out_me, out_opp, n, turn, eps):
+    """The 1-ply choice of self-play among the n generated plays of player ``turn``: every afterstate
+    encoded (into X, the opponent to move) and evaluated in one batch, its heads made consistent on
+    tesauro200_v2 and exact where the play ends the game; the best for the mover by equity or, with
+    probability eps, a uniformly random play. Returns (heads (n, 5), index of the play)."""
+    for m in range(n):
+        if turn == 0:
+            encode_into(out_me[m], out_opp[m], 1, X[m])
+        else:
+            encode_into(out_opp[m], out_me[m], 0, X[m])
+    Y = forward(W1, b1, W2, b2, X[:n])
+    if X.shape[1] > N_INPUTS:
+        for m in range(n):
+            if turn == 0:
+                make_consistent(out_me[m], out_opp[m], Y[m])
+            else:
+                make_consistent(out_opp[m], out_me[m], Y[m])
+    for m in range(n):
+        s = 0
+        for i in range(25):
+            s += out_me[m, i]
+        if s == 0:
+            _targets_into(turn, _result_points(out_me[m], out_opp[m]), Y[m])
+    best = 0
+    if eps > 0.0 and np.random.random() < eps:
+        best = np.random.randint(0, n)
+    else:
+        bv = equity_row(Y[0])
+        for m in range(1, n):
+            v = equity_row(Y[m])
+            if (turn == 0 and v > bv) or (turn == 1 and v < bv):
+                bv = v
+                best = m
+    return Y, best
+
+
+@njit(cache=True, fastmath=True)
+def selfplay_positions(W1, b1, W2, b2, eps, seed, start_board, out_boards, out_movers):
+    """Play one greedy 1-ply self-play game (``choose_play``, no learning; numba's RNG seeded with
+    ``seed``) and record each chosen afterstate that does not end the game: out_boards[i] (2, 25)
+    the rows of players 0 and 1, out_movers[i] the player who made the play (the other rolls next).
+    Stops recording when the buffers are full. Returns (positions recorded, player-0 points, plays)."""
+    np.random.seed(seed)
+    D = W1.shape[1]
+    cap = MAX_MOVES
+    out_me = np.zeros((cap, 25), np.int8)
+    out_opp = np.zeros((cap, 25), np.int8)
+    out_steps = np.zeros((cap, 4, 2), np.int8)
+    out_nsteps = np.zeros(cap, np.int8)
+    hk1 = np.zeros(_HASH_SIZE, np.int64)
+    hk2 = np.zeros(_HASH_SIZE, np.int64)
+    hgen = np.zeros(_HASH_SIZE, np.int64)
+    st = np.zeros(4, np.int64)
+    stk_me = np.zeros((5, 25), np.int8)
+    stk_opp = np.zeros((5, 25), np.int8)
+    src = np.zeros(5, np.int64)
+    anych = np.zeros(5, np.bool_)
+    steps = np.zeros((4, 2), np.int8)
+    dbuf = np.zeros(4, np.int64)
+    X = np.empty((256, D), W1.dtype)
+    board = start_board.copy()
+    while True:
+        d1 = np.random.randint(1, 7)
+        d2 = np.random.randint(1, 7)
+        if d1 != d2:
+            break
+    turn = 0 if d1 > d2 else 1
+    rec = 0
+    length = 0
+    while True:
+        n = gen_moves(board[turn], board[1 - turn], d1, d2, out_me, out_opp, out_steps, out_nsteps,
+                      hk1, hk2, hgen, st, stk_me, stk_opp, src, anych, steps, dbuf)
+        if n > X.shape[0]:
+            X = np.empty((n, D), W1.dtype)
+        Y, best = choose_play(W1, b1, W2, b2, X, out_me, out_opp, n, turn, eps)
+        board[turn, :] = out_me[best]
+        board[1 - turn, :] = out_opp[best]
+        length += 1
+        s = 0
+        for i in range(25):
+            s += out_me[best, i]
+        if s == 0:
+            pts = _result_points(out_me[best], out_opp[best])
+            return rec, (pts if turn == 0 else -pts), length
+        if rec < out_boards.shape[0]:
+            out_boards[rec] = board
+            out_movers[rec] = turn
+            rec += 1
+        if length > 100000:
+            return rec, 0, length
+        turn = 1 - turn
+        d1 = np.random.randint(1, 7)
+        d2 = np.random.randint(1, 7)
+
+
+@njit(cache=True, fastmath=True)
 def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror):
     """Play one greedy 1-ply self-play game, learning online with TD(lambda); weights updated in place.
 
@@ -656,38 +752,10 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror)
     while True:
         n = gen_moves(board[turn], board[1 - turn], d1, d2, out_me, out_opp, out_steps, out_nsteps,
                       hk1, hk2, hgen, st, stk_me, stk_opp, src, anych, steps, dbuf)
-        best = 0
-        final = -1
         if n > X.shape[0]:
             X = np.empty((n, D), W1.dtype)
-        for m in range(n):
-            if turn == 0:
-                encode_into(out_me[m], out_opp[m], 1, X[m])
-            else:
-                encode_into(out_opp[m], out_me[m], 0, X[m])
-        Y = forward(W1, b1, W2, b2, X[:n])
-        if D > N_INPUTS:
-            for m in range(n):
-                if turn == 0:
-                    make_consistent(out_me[m], out_opp[m], Y[m])
-                else:
-                    make_consistent(out_opp[m], out_me[m], Y[m])
-        for m in range(n):
-            s = 0
-            for i in range(25):
-                s += out_me[m, i]
-            if s == 0:
-                pts = _result_points(out_me[m], out_opp[m])
-                _targets_into(turn, pts, Y[m])
-        if eps > 0.0 and np.random.random() < eps:
-            best = np.random.randint(0, n)
-        else:
-            bv = equity_row(Y[0])
-            for m in range(1, n):
-                v = equity_row(Y[m])
-                if (turn == 0 and v > bv) or (turn == 1 and v < bv):
-                    bv = v
-                    best = m
+        Y, best = choose_play(W1, b1, W2, b2, X, out_me, out_opp, n, turn, eps)
+        final = -1
         s = 0
         for i in range(25):
             s += out_me[best, i]

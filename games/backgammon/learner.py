@@ -31,6 +31,7 @@ from engine.learner import EpisodeStats
 from . import kernels as K
 from .encoding import ENCODERS, HEADS, Tesauro198
 from .model import load_model, save_model
+from .search_targets import mirrored
 from .game import INITIAL_BOARD, Backgammon
 
 
@@ -40,13 +41,19 @@ class BackgammonTDLearner:
     def __init__(self, hidden: int = 80, alpha: float = 0.1, lam: float = 0.7,
                  alpha_halflife: float = 100_000, alpha_min: float = 0.01, epsilon: float = 0.0,
                  init_seed: int = 0, init_scale: float = 0.1, mirror: bool = False,
-                 start_from: str = "", encoder: str = Tesauro198.name):
+                 start_from: str = "", encoder: str = Tesauro198.name, target: str = "td",
+                 lr: float = 1e-3, batch: int = 128, epochs: int = 1, workers: int = 1):
         if hidden < 1 or not 0 <= lam <= 1 or alpha <= 0 or not 0 <= epsilon <= 1:
             raise TdplayError("bad learner parameters (need hidden >= 1, alpha > 0, 0 <= lam, epsilon <= 1)")
         if encoder not in ENCODERS:
             raise TdplayError(f"backgammon learner: no encoder {encoder!r}; known: {', '.join(ENCODERS)}")
         self.encoder_name = encoder
         self.encoder = ENCODERS[encoder]()
+        if target not in TARGETS:
+            raise TdplayError(f"backgammon learner: no target {target!r}; known: {', '.join(TARGETS)}")
+        if lr <= 0 or batch < 1 or epochs < 1 or workers < 1:
+            raise TdplayError("backgammon learner: lr must be > 0 and batch, epochs, workers at least 1")
+        self.target, self.lr, self.batch, self.epochs, self.workers = target, float(lr), int(batch), int(epochs), int(workers)
         self.hidden, self.alpha0, self.lam = int(hidden), float(alpha), float(lam)
         self.alpha_halflife, self.alpha_min, self.epsilon = float(alpha_halflife), float(alpha_min), float(epsilon)
         self.init_seed, self.init_scale = int(init_seed), float(init_scale)
@@ -64,6 +71,10 @@ class BackgammonTDLearner:
                                   f"this learner's {D}-{H}-{len(HEADS)} (set hidden=)")
             self.W1, self.b1, self.W2, self.b2 = (np.ascontiguousarray(a, np.float32) for a in (W1, b1, W2, b2))
         self.games = 0
+        self._fit = None
+        if self.target != "td":
+            from .search_targets import SearchTargetFit
+            self._fit = SearchTargetFit(H, D, self.lr, self.batch, self.epochs, self.workers)
         self._start = np.frombuffer(INITIAL_BOARD, np.int8).reshape(2, 25).copy()
 
     def alpha(self, game_index: int | None = None) -> float:
@@ -77,9 +88,12 @@ class BackgammonTDLearner:
                 "heads": list(HEADS), "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
                 "alpha_min": self.alpha_min, "lam": self.lam, "epsilon": self.epsilon,
                 "init_seed": self.init_seed, "init_scale": self.init_scale, "mirror": self.mirror,
-                "start_from": self.start_from}
+                "start_from": self.start_from, "target": self.target, "lr": self.lr, "batch": self.batch,
+                "epochs": self.epochs, "workers": self.workers}
 
     def play_episodes(self, n: int, seed: int) -> EpisodeStats:
+        if self._fit is not None:
+            return self._play_backup(n, seed)
         returns = np.zeros(n, np.float64)
         lengths = np.zeros(n, np.int64)
         tot, upd = 0.0, 0
@@ -98,9 +112,35 @@ class BackgammonTDLearner:
         return EpisodeStats(returns=returns, lengths=lengths,
                             td_error=tot / max(1, upd * len(HEADS)), extra=extra)
 
+    def _play_backup(self, n: int, seed: int) -> EpisodeStats:
+        """target=backup2: n self-play games' afterstates, their 2-ply backups under the current net,
+        one fit of the net to them (``search_targets``)."""
+        import time
+        W = (self.W1, self.b1, self.W2, self.b2)
+        t0 = time.perf_counter()
+        boards, movers, returns, lengths = self._fit.positions(W, n, seed, self.epsilon, self._start)
+        t1 = time.perf_counter()
+        heads = self._fit.targets(W, boards, movers)
+        t2 = time.perf_counter()
+        if self.mirror:
+            mb, mm, mh = mirrored(boards, movers, heads)
+            boards, movers, heads = np.concatenate([boards, mb]), np.concatenate([movers, mm]), np.concatenate([heads, mh])
+        X = np.empty((len(boards), self.encoder.size), np.float32)
+        K.encode_batch(boards, (1 - movers).astype(np.int8), X)
+        before, after = self._fit.fit(W, X, heads, np.random.default_rng([int(seed), self.games]))
+        self.games += n
+        absr = np.abs(returns)
+        extra = {"gammon_rate": float(np.mean(absr >= 2)) if n else 0.0,
+                 "backgammon_rate": float(np.mean(absr >= 3)) if n else 0.0,
+                 "positions": int(len(movers) // (2 if self.mirror else 1)),
+                 "targets_per_s": float((len(movers) // (2 if self.mirror else 1)) / max(t2 - t1, 1e-9)),
+                 "fit_error_after": after}
+        return EpisodeStats(returns=returns, lengths=lengths, td_error=before, extra=extra)
+
     def state_dict(self) -> dict[str, Any]:
         return {"W1": self.W1.copy(), "b1": self.b1.copy(), "W2": self.W2.copy(), "b2": self.b2.copy(),
-                "games": int(self.games), "config": self.config()}
+                "games": int(self.games), "config": self.config(),
+                "optimizer": self._fit.state_dict() if self._fit is not None else None}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         cfg = state.get("config", {})
@@ -115,6 +155,8 @@ class BackgammonTDLearner:
         self.W2 = np.ascontiguousarray(np.asarray(state["W2"], np.float32))
         self.b2 = np.ascontiguousarray(np.asarray(state["b2"], np.float32))
         self.games = int(state["games"])
+        if self._fit is not None:
+            self._fit.load_state_dict(state.get("optimizer"))
 
     def make_agent(self):
         """The learner's current net as a 1-ply agent: the engine's one greedy path,
@@ -131,6 +173,9 @@ class BackgammonTDLearner:
     def save_model(self, path: str) -> None:
         save_model(path, self.W1, self.b1, self.W2, self.b2,
                    extra={"games": int(self.games), "config": self.config()})
+
+
+TARGETS = ("td", "backup2")
 
 
 TRAIN_DEFAULTS = {"games": 1_000_000, "chunk": 500, "checkpoint_every": 10_000, "eval_every": 50_000,
@@ -151,8 +196,12 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         init_scale: the initial weights are uniform in [-init_scale, init_scale]
         mirror: repeat every update on the colour-swapped position and target
         start_from: a model file whose weights the run starts from (with a new step-size schedule)
-        encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and
-            consistent heads: gammon <= win, none once the loser has borne off, ...)
+        encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and consistent heads)
+        target: td (online TD towards the next position's value) or backup2 (fit the 2-ply backup of every position)
+        lr: Adam's step size of the backup2 fit
+        batch: positions per minibatch of the backup2 fit
+        epochs: passes over each chunk's positions in the backup2 fit
+        workers: processes that compute the backup2 targets (the same targets for any number)
 
     example: tdplay train backgammon --games 20000 --set lam=0 --out runs/bg-td0 --eval-every 5000
     """

@@ -190,9 +190,9 @@ def _pre_delta(W1T, base, b0, b1r, p0, p1, acc):
 
 
 @njit(cache=True, fastmath=True)
-def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
-    """Player-0 equity of position (p0, p1) from its hidden pre-activations: sigmoid hidden, five
-    sigmoid heads (into ``y``), made consistent first when ``consistent`` (tesauro200_v2)."""
+def _heads_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
+    """Player-0 heads (into ``y``) of position (p0, p1) from its hidden pre-activations: sigmoid
+    hidden, five sigmoid heads, made consistent when ``consistent`` (tesauro200_v2)."""
     H = acc.shape[0]
     for j in range(H):
         h[j] = 1.0 / (1.0 + np.exp(-acc[j]))
@@ -203,6 +203,12 @@ def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
         y[k] = 1.0 / (1.0 + np.exp(-a))
     if consistent:
         K.make_consistent(p0, p1, y)
+
+
+@njit(cache=True, fastmath=True)
+def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
+    """Player-0 equity of position (p0, p1) from its hidden pre-activations (``_heads_of_pre``)."""
+    _heads_of_pre(W2, b2, acc, h, y, p0, p1, consistent)
     return 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
 
 
@@ -365,6 +371,70 @@ def afterstate_values(W1T, b1, W2, b2, ws, boards, mover, ply, keep, margin, rd1
             out[i] = _chance_best1(W1T, b1, W2, b2, ws, 1, opp, me, 1 - mover, rd1, rd2, rp)
         else:
             out[i] = _chance_3(W1T, b1, W2, b2, ws, opp, me, 1 - mover, keep, margin, rd1, rd2, rp)
+    return out
+
+
+@njit(cache=True)
+def backup_heads(W1T, b1, W2, b2, ws, boards, movers, rd1, rd2, rp, out):
+    """The 2-ply backup of each afterstate: out[i] = the player-0 heads of position i (boards[i] the
+    rows of players 0 and 1, movers[i] the player who just played, the other to roll) as the
+    average over the 21 rolls of the heads of the roller's best 1-ply reply (by equity; heads
+    consistent on tesauro200_v2, exact 0/1 where the reply ends the game) — the self-play target
+    that a search gives instead of one sampled roll."""
+    y = ws.heads
+    base = ws.pre[1]
+    acc = ws.pre[0]
+    h = ws.hidden
+    cons = W1T.shape[0] > K.N_INPUTS
+    best_y = np.empty(5, np.float64)
+    for i in range(boards.shape[0]):
+        roller = 1 - movers[i]
+        me = boards[i, roller]
+        opp = boards[i, 1 - roller]
+        if roller == 0:
+            _pre_full(W1T, b1, me, opp, 1, base)
+        else:
+            _pre_full(W1T, b1, opp, me, 0, base)
+        for k in range(5):
+            out[i, k] = 0.0
+        for r in range(rd1.shape[0]):
+            n = _gen(ws, 0, me, opp, rd1[r], rd2[r])
+            best = 0.0
+            for m in range(n):
+                nme = ws.out_me[0][m]
+                nopp = ws.out_opp[0][m]
+                s = 0
+                for q in range(25):
+                    s += nme[q]
+                if s == 0:
+                    K._targets_into(roller, K._result_points(nme, nopp), y)
+                elif roller == 0:
+                    _pre_delta(W1T, base, me, opp, nme, nopp, acc)
+                    _heads_of_pre(W2, b2, acc, h, y, nme, nopp, cons)
+                else:
+                    _pre_delta(W1T, base, opp, me, nopp, nme, acc)
+                    _heads_of_pre(W2, b2, acc, h, y, nopp, nme, cons)
+                v = 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
+                if m == 0 or (roller == 0 and v > best) or (roller == 1 and v < best):
+                    best = v
+                    for k in range(5):
+                        best_y[k] = y[k]
+            ws.nodes[0] += n
+            for k in range(5):
+                out[i, k] += rp[r] * best_y[k]
+
+
+def two_ply_targets(net: Any, boards: np.ndarray, movers: np.ndarray, ws: SearchWorkspace | None = None) -> np.ndarray:
+    """``backup_heads`` of afterstates (boards (n, 2, 25) int8, movers (n,)) under a 198-H-5 or
+    200-H-5 sigmoid net: (n, 5) float64 player-0 heads."""
+    W = weights_of(net)
+    if W is None:
+        raise TdplayError("two-ply targets need a 198-H-5 or 200-H-5 sigmoid backgammon net")
+    W1, b1, W2, b2 = W
+    ws = ws if ws is not None else make_workspace(W1.shape[0])
+    out = np.empty((len(boards), 5), np.float64)
+    backup_heads(np.ascontiguousarray(W1.T), b1, W2, b2, ws, np.ascontiguousarray(boards, np.int8),
+                 np.ascontiguousarray(movers, np.int64), _ROLL_D1, _ROLL_D2, _ROLL_P, out)
     return out
 
 

@@ -1,0 +1,136 @@
+"""Learning from search instead of from one sampled roll (``--set target=backup2`` of the backgammon
+learner): an expert-iteration loop.
+
+Each call plays games of greedy 1-ply self-play with the current net (``kernels.selfplay_positions``,
+game i seeded ``(seed * 1_000_003 + i) mod 2**32`` as the TD learner's), takes every afterstate of them,
+computes its **2-ply backup** under the same net (``search.backup_heads``: the average over the 21
+rolls of the heads of the roller's best reply; the self-play analogue of a rollout target, with the
+dice's variance averaged out instead of sampled) and fits the net to those targets by minibatch Adam
+on the squared error of the five sigmoid heads, in torch. With ``mirror`` each position is also
+fitted colour-swapped. The targets are pure functions of (net, positions), so computing them in
+``workers`` processes gives exactly the targets of one.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from . import kernels as K
+
+MAX_POSITIONS_PER_GAME = 512
+
+
+def _targets_job(W1: np.ndarray, b1: np.ndarray, W2: np.ndarray, b2: np.ndarray,
+                 boards: np.ndarray, movers: np.ndarray) -> np.ndarray:
+    """One worker's share: the 2-ply backups of its slice of positions."""
+    from .search import two_ply_targets
+    return two_ply_targets((W1, b1, W2, b2), boards, movers)
+
+
+def mirrored(boards: np.ndarray, movers: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same positions with the colours swapped: rows exchanged, the other player the mover,
+    player-0 heads of the swapped position (win <-> lose, gammons exchanged)."""
+    h = np.empty_like(heads)
+    h[:, 0] = 1.0 - heads[:, 0]
+    h[:, 1], h[:, 2], h[:, 3], h[:, 4] = heads[:, 3], heads[:, 4], heads[:, 1], heads[:, 2]
+    return np.ascontiguousarray(boards[:, ::-1]), 1 - movers, h
+
+
+class SearchTargetFit:
+    """The state of the loop that a learner keeps: the torch copy of its net, Adam's moments and the
+    worker pool (made on first use, not saved)."""
+
+    def __init__(self, hidden: int, n_inputs: int, lr: float, batch: int, epochs: int, workers: int):
+        self.hidden, self.n_inputs = hidden, n_inputs
+        self.lr, self.batch, self.epochs, self.workers = float(lr), int(batch), int(epochs), int(workers)
+        self._net = self._opt = None
+        self._pool: ProcessPoolExecutor | None = None
+        self._pending_opt: dict | None = None     # Adam's saved moments, applied when the net is made
+
+    # -- the loop ------------------------------------------------------------------------------------
+    def positions(self, W: tuple, n_games: int, seed: int, epsilon: float, start: np.ndarray):
+        """Afterstates of ``n_games`` self-play games: (boards (m, 2, 25), movers (m,), player-0
+        points (n,), plays (n,))."""
+        boards = np.zeros((MAX_POSITIONS_PER_GAME, 2, 25), np.int8)
+        movers = np.zeros(MAX_POSITIONS_PER_GAME, np.int64)
+        all_b, all_m = [], []
+        returns = np.zeros(n_games, np.float64)
+        lengths = np.zeros(n_games, np.int64)
+        for i in range(n_games):
+            s = (int(seed) * 1_000_003 + i) % (2 ** 32)
+            rec, pts, ln = K.selfplay_positions(*W, epsilon, s, start, boards, movers)
+            all_b.append(boards[:rec].copy())
+            all_m.append(movers[:rec].copy())
+            returns[i], lengths[i] = pts, ln
+        return np.concatenate(all_b), np.concatenate(all_m), returns, lengths
+
+    def targets(self, W: tuple, boards: np.ndarray, movers: np.ndarray) -> np.ndarray:
+        """2-ply backups of the positions, split over ``workers`` processes in order."""
+        if self.workers <= 1 or len(boards) < 2 * self.workers:
+            return _targets_job(*W, boards, movers)
+        if self._pool is None:
+            import multiprocessing as mp
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        cuts = np.linspace(0, len(boards), self.workers + 1).astype(int)
+        jobs = [self._pool.submit(_targets_job, *W, boards[a:b], movers[a:b]) for a, b in zip(cuts[:-1], cuts[1:])]
+        return np.concatenate([j.result() for j in jobs])
+
+    def fit(self, W: tuple, X: np.ndarray, Y: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+        """Minibatch Adam on the squared error of the sigmoid heads; W (numpy, float32) updated in
+        place. Returns (mean |error| before, after)."""
+        import torch
+        net = self._torch_net(W)
+        Xt = torch.from_numpy(np.ascontiguousarray(X, np.float32))
+        Yt = torch.from_numpy(np.ascontiguousarray(Y, np.float32))
+        with torch.no_grad():
+            before = float((torch.sigmoid(net(Xt)) - Yt).abs().mean())
+        for _ in range(self.epochs):
+            order = torch.from_numpy(rng.permutation(len(X)))
+            for a in range(0, len(X), self.batch):
+                idx = order[a:a + self.batch]
+                loss = ((torch.sigmoid(net(Xt[idx])) - Yt[idx]) ** 2).sum(dim=1).mean()
+                self._opt.zero_grad()
+                loss.backward()
+                self._opt.step()
+        with torch.no_grad():
+            after = float((torch.sigmoid(net(Xt)) - Yt).abs().mean())
+            W1, b1, W2, b2 = W
+            W1[:] = net[0].weight.numpy()
+            b1[:] = net[0].bias.numpy()
+            W2[:] = net[2].weight.numpy()
+            b2[:] = net[2].bias.numpy()
+        return before, after
+
+    def _torch_net(self, W: tuple):
+        """The torch copy of the weights (made once, then kept in step with W), and its Adam."""
+        import torch
+        if self._net is None:
+            self._net = torch.nn.Sequential(torch.nn.Linear(self.n_inputs, self.hidden), torch.nn.Sigmoid(),
+                                            torch.nn.Linear(self.hidden, K.N_HEADS))
+            self._opt = torch.optim.Adam(self._net.parameters(), lr=self.lr)
+            if self._pending_opt is not None:
+                self._opt.load_state_dict(self._pending_opt)
+                self._pending_opt = None
+        with torch.no_grad():
+            for p, w in zip(self._net.parameters(), W):
+                p.copy_(torch.from_numpy(np.asarray(w, np.float32)))
+        return self._net
+
+    # -- checkpoints ---------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any] | None:
+        """A copy of Adam's state (its live tensors go on changing)."""
+        import copy
+        if self._opt is None:
+            return copy.deepcopy(self._pending_opt)
+        return copy.deepcopy(self._opt.state_dict())
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        self._net = self._opt = None
+        self._pending_opt = state
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
