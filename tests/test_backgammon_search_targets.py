@@ -100,3 +100,46 @@ def test_unknown_target_is_one_line():
     from engine.game import TdplayError
     with pytest.raises(TdplayError, match="no target 'rollout9'"):
         BackgammonTDLearner(target="rollout9")
+
+
+@pytest.mark.slow
+def test_ray_targets_equal_local():
+    kw = dict(hidden=6, init_seed=2, encoder="tesauro200_v2", target="backup2")
+    local = BackgammonTDLearner(**kw)
+    on_ray = BackgammonTDLearner(**kw, workers=2, backend="ray")
+    local.play_episodes(2, seed=3)
+    on_ray.play_episodes(2, seed=3)
+    on_ray._fit.close()
+    np.testing.assert_array_equal(local.W1, on_ray.W1)
+
+
+def test_rollout_one_play_deep_is_the_two_ply_backup():
+    """36 trials one play deep take every first roll once: the 2-ply backup exactly."""
+    from games.backgammon.search import rollout_targets
+    L = BackgammonTDLearner(hidden=8, init_seed=5, encoder="tesauro200_v2", lam=0.0)
+    L.play_episodes(20, seed=2)
+    states = _afterstates(6, seed=9)
+    boards = np.stack([np.frombuffer(a.board, np.int8).reshape(2, 25) for a in states])
+    movers = np.array([1 - a.turn for a in states])
+    W = (L.W1, L.b1, L.W2, L.b2)
+    np.testing.assert_allclose(rollout_targets(W, boards, movers, np.arange(6), 36, 1),
+                               two_ply_targets(W, boards, movers), atol=1e-9)
+    # zero plays deep: the net's own (consistent) heads of the position
+    enc = ENCODERS["tesauro200_v2"]()
+    own = consistent_heads(K.forward(L.W1.astype(np.float64), L.b1.astype(np.float64), L.W2.astype(np.float64),
+                                     L.b2.astype(np.float64), enc.encode(states).astype(np.float64)), states)
+    np.testing.assert_allclose(rollout_targets(W, boards, movers, np.arange(6), 3, 0), own, atol=1e-9)
+
+
+def test_rollout_of_a_bearoff_matches_the_exact_database_value():
+    """One checker each on the 6-point, player 1 to roll: the bearoff database's exact P(player 1
+    wins) lies within the 95% interval of a 3,600-trial rollout played to the end."""
+    from games.backgammon.bearoff import p_win_race
+    from games.backgammon.search import rollout_targets
+    L = BackgammonTDLearner(hidden=4, init_seed=1)
+    rows = np.zeros((1, 2, 25), np.int8)
+    rows[0, 0, 5] = rows[0, 1, 5] = 1
+    exact = p_win_race([0, 0, 0, 0, 0, 1], [0, 0, 0, 0, 0, 1])
+    win0 = rollout_targets((L.W1, L.b1, L.W2, L.b2), rows, np.array([0]), np.array([11]), 3600, 10)[0, 0]
+    half = 1.96 * np.sqrt(exact * (1 - exact) / 3600)
+    assert abs((1 - win0) - exact) < half and exact == pytest.approx(0.8125)

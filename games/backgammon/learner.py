@@ -42,7 +42,8 @@ class BackgammonTDLearner:
                  alpha_halflife: float = 100_000, alpha_min: float = 0.01, epsilon: float = 0.0,
                  init_seed: int = 0, init_scale: float = 0.1, mirror: bool = False,
                  start_from: str = "", encoder: str = Tesauro198.name, target: str = "td",
-                 lr: float = 1e-3, batch: int = 128, epochs: int = 1, workers: int = 1):
+                 lr: float = 1e-3, batch: int = 128, epochs: int = 1, workers: int = 1,
+                 backend: str = "local", ray_address: str = "", trials: int = 36, truncate: int = 6):
         if hidden < 1 or not 0 <= lam <= 1 or alpha <= 0 or not 0 <= epsilon <= 1:
             raise TdplayError("bad learner parameters (need hidden >= 1, alpha > 0, 0 <= lam, epsilon <= 1)")
         if encoder not in ENCODERS:
@@ -51,9 +52,14 @@ class BackgammonTDLearner:
         self.encoder = ENCODERS[encoder]()
         if target not in TARGETS:
             raise TdplayError(f"backgammon learner: no target {target!r}; known: {', '.join(TARGETS)}")
-        if lr <= 0 or batch < 1 or epochs < 1 or workers < 1:
-            raise TdplayError("backgammon learner: lr must be > 0 and batch, epochs, workers at least 1")
+        if lr <= 0 or batch < 1 or epochs < 1 or workers < 1 or trials < 1 or truncate < 0:
+            raise TdplayError("backgammon learner: lr must be > 0, batch, epochs, workers and trials at least 1, "
+                              "truncate at least 0")
+        self.trials, self.truncate = int(trials), int(truncate)
+        if backend not in ("local", "ray"):
+            raise TdplayError(f"backgammon learner: backend must be local or ray, not {backend!r}")
         self.target, self.lr, self.batch, self.epochs, self.workers = target, float(lr), int(batch), int(epochs), int(workers)
+        self.backend, self.ray_address = backend, str(ray_address)
         self.hidden, self.alpha0, self.lam = int(hidden), float(alpha), float(lam)
         self.alpha_halflife, self.alpha_min, self.epsilon = float(alpha_halflife), float(alpha_min), float(epsilon)
         self.init_seed, self.init_scale = int(init_seed), float(init_scale)
@@ -74,7 +80,8 @@ class BackgammonTDLearner:
         self._fit = None
         if self.target != "td":
             from .search_targets import SearchTargetFit
-            self._fit = SearchTargetFit(H, D, self.lr, self.batch, self.epochs, self.workers)
+            self._fit = SearchTargetFit(H, D, self.lr, self.batch, self.epochs, self.workers, self.backend,
+                                        self.ray_address, self.target, self.trials, self.truncate)
         self._start = np.frombuffer(INITIAL_BOARD, np.int8).reshape(2, 25).copy()
 
     def alpha(self, game_index: int | None = None) -> float:
@@ -89,7 +96,8 @@ class BackgammonTDLearner:
                 "alpha_min": self.alpha_min, "lam": self.lam, "epsilon": self.epsilon,
                 "init_seed": self.init_seed, "init_scale": self.init_scale, "mirror": self.mirror,
                 "start_from": self.start_from, "target": self.target, "lr": self.lr, "batch": self.batch,
-                "epochs": self.epochs, "workers": self.workers}
+                "epochs": self.epochs, "workers": self.workers, "backend": self.backend,
+                "trials": self.trials, "truncate": self.truncate}
 
     def play_episodes(self, n: int, seed: int) -> EpisodeStats:
         if self._fit is not None:
@@ -113,14 +121,15 @@ class BackgammonTDLearner:
                             td_error=tot / max(1, upd * len(HEADS)), extra=extra)
 
     def _play_backup(self, n: int, seed: int) -> EpisodeStats:
-        """target=backup2: n self-play games' afterstates, their 2-ply backups under the current net,
-        one fit of the net to them (``search_targets``)."""
+        """target=backup2 / rollout: n self-play games' afterstates, their search targets under the
+        current net, one fit of the net to them (``search_targets``)."""
         import time
         W = (self.W1, self.b1, self.W2, self.b2)
         t0 = time.perf_counter()
         boards, movers, returns, lengths = self._fit.positions(W, n, seed, self.epsilon, self._start)
         t1 = time.perf_counter()
-        heads = self._fit.targets(W, boards, movers)
+        seeds = np.random.default_rng([int(seed), self.games, 1]).integers(2 ** 31, size=len(movers))
+        heads = self._fit.targets(W, boards, movers, seeds)
         t2 = time.perf_counter()
         if self.mirror:
             mb, mm, mh = mirrored(boards, movers, heads)
@@ -175,7 +184,7 @@ class BackgammonTDLearner:
                    extra={"games": int(self.games), "config": self.config()})
 
 
-TARGETS = ("td", "backup2")
+TARGETS = ("td", "backup2", "rollout")
 
 
 TRAIN_DEFAULTS = {"games": 1_000_000, "chunk": 500, "checkpoint_every": 10_000, "eval_every": 50_000,
@@ -197,11 +206,15 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         mirror: repeat every update on the colour-swapped position and target
         start_from: a model file whose weights the run starts from (with a new step-size schedule)
         encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and consistent heads)
-        target: td (online TD towards the next position's value) or backup2 (fit the 2-ply backup of every position)
+        target: td (online TD towards the next position's value), backup2 (fit each position's 2-ply backup) or rollout (fit its truncated rollout)
         lr: Adam's step size of the backup2 fit
         batch: positions per minibatch of the backup2 fit
         epochs: passes over each chunk's positions in the backup2 fit
-        workers: processes that compute the backup2 targets (the same targets for any number)
+        workers: processes (or Ray tasks) that compute the backup2 targets (the same targets for any number)
+        backend: local (worker processes) or ray (Ray tasks; the targets are the same)
+        ray_address: the Ray cluster to use with backend=ray (empty: start a local one)
+        trials: games per position of a rollout target (the 36 first rolls rotated)
+        truncate: plays of each rollout game before the net values it
 
     example: tdplay train backgammon --games 20000 --set lam=0 --out runs/bg-td0 --eval-every 5000
     """

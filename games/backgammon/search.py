@@ -424,6 +424,75 @@ def backup_heads(W1T, b1, W2, b2, ws, boards, movers, rd1, rd2, rp, out):
                 out[i, k] += rp[r] * best_y[k]
 
 
+@njit(cache=True)
+def rollout_heads(W1T, b1, W2, b2, ws, boards, movers, seeds, trials, truncate, out):
+    """Truncated rollouts of each afterstate under the net's greedy 1-ply policy: out[i] = the mean
+    over ``trials`` games, each continued for ``truncate`` plays (the roller first) and then valued
+    by the net's heads (exact where a game ends). Trial t's first roll is the ordered pair t mod 36
+    (the 36 first rolls rotated: a stratified sample, the usual variance reduction); later rolls come
+    from numba's RNG seeded with ``seeds[i]``, so a position's value does not depend on its batch."""
+    y = ws.heads
+    acc = ws.pre[0]
+    h = ws.hidden
+    cons = W1T.shape[0] > K.N_INPUTS
+    board = np.empty((2, 25), np.int8)
+    for i in range(boards.shape[0]):
+        np.random.seed(seeds[i])
+        for k in range(5):
+            out[i, k] = 0.0
+        for t in range(trials):
+            board[:, :] = boards[i]
+            side = 1 - movers[i]
+            ended = False
+            for p in range(truncate):
+                if p == 0:
+                    d1 = (t % 36) // 6 + 1
+                    d2 = t % 6 + 1
+                else:
+                    d1 = np.random.randint(1, 7)
+                    d2 = np.random.randint(1, 7)
+                me = board[side].copy()
+                opp = board[1 - side].copy()
+                n = _gen(ws, 0, me, opp, d1, d2)
+                _level_values(W1T, b1, W2, b2, ws, 0, n, me, opp, side)
+                vals = ws.values[0]
+                best = 0
+                for m in range(1, n):
+                    if (side == 0 and vals[m] > vals[best]) or (side == 1 and vals[m] < vals[best]):
+                        best = m
+                board[side, :] = ws.out_me[0][best]
+                board[1 - side, :] = ws.out_opp[0][best]
+                s = 0
+                for q in range(25):
+                    s += board[side, q]
+                if s == 0:
+                    K._targets_into(side, K._result_points(board[side], board[1 - side]), y)
+                    ended = True
+                    break
+                side = 1 - side
+            if not ended:
+                _pre_full(W1T, b1, board[0], board[1], side, acc)
+                _heads_of_pre(W2, b2, acc, h, y, board[0], board[1], cons)
+                ws.nodes[0] += 1
+            for k in range(5):
+                out[i, k] += y[k] / trials
+
+
+def rollout_targets(net: Any, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray, trials: int,
+                    truncate: int, ws: SearchWorkspace | None = None) -> np.ndarray:
+    """``rollout_heads`` of afterstates under a 198-H-5 or 200-H-5 sigmoid net: (n, 5) player-0 heads."""
+    W = weights_of(net)
+    if W is None:
+        raise TdplayError("rollout targets need a 198-H-5 or 200-H-5 sigmoid backgammon net")
+    W1, b1, W2, b2 = W
+    ws = ws if ws is not None else make_workspace(W1.shape[0])
+    out = np.empty((len(boards), 5), np.float64)
+    rollout_heads(np.ascontiguousarray(W1.T), b1, W2, b2, ws, np.ascontiguousarray(boards, np.int8),
+                  np.ascontiguousarray(movers, np.int64), np.ascontiguousarray(seeds, np.int64), int(trials),
+                  int(truncate), out)
+    return out
+
+
 def two_ply_targets(net: Any, boards: np.ndarray, movers: np.ndarray, ws: SearchWorkspace | None = None) -> np.ndarray:
     """``backup_heads`` of afterstates (boards (n, 2, 25) int8, movers (n,)) under a 198-H-5 or
     200-H-5 sigmoid net: (n, 5) float64 player-0 heads."""

@@ -1,14 +1,16 @@
-"""Learning from search instead of from one sampled roll (``--set target=backup2`` of the backgammon
-learner): an expert-iteration loop.
+"""Learning from search instead of from one sampled roll (``--set target=backup2`` or ``target=rollout``
+of the backgammon learner): an expert-iteration loop.
 
 Each call plays games of greedy 1-ply self-play with the current net (``kernels.selfplay_positions``,
 game i seeded ``(seed * 1_000_003 + i) mod 2**32`` as the TD learner's), takes every afterstate of them,
 computes its **2-ply backup** under the same net (``search.backup_heads``: the average over the 21
 rolls of the heads of the roller's best reply; the self-play analogue of a rollout target, with the
-dice's variance averaged out instead of sampled) and fits the net to those targets by minibatch Adam
+dice's variance averaged out instead of sampled) — or, with ``target=rollout``, a truncated rollout
+(``search.rollout_heads``: ``trials`` games of the net's greedy policy, the 36 first rolls rotated,
+``truncate`` plays deep, finished by the net) — and fits the net to those targets by minibatch Adam
 on the squared error of the five sigmoid heads, in torch. With ``mirror`` each position is also
 fitted colour-swapped. The targets are pure functions of (net, positions), so computing them in
-``workers`` processes gives exactly the targets of one.
+``workers`` processes, or as Ray tasks on a cluster (``backend=ray``), gives exactly the targets of one.
 """
 from __future__ import annotations
 
@@ -22,11 +24,13 @@ from . import kernels as K
 MAX_POSITIONS_PER_GAME = 512
 
 
-def _targets_job(W1: np.ndarray, b1: np.ndarray, W2: np.ndarray, b2: np.ndarray,
-                 boards: np.ndarray, movers: np.ndarray) -> np.ndarray:
-    """One worker's share: the 2-ply backups of its slice of positions."""
-    from .search import two_ply_targets
-    return two_ply_targets((W1, b1, W2, b2), boards, movers)
+def _targets_job(kind: str, W: tuple, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray,
+                 trials: int, truncate: int) -> np.ndarray:
+    """One worker's share: the targets of its slice of positions."""
+    from .search import rollout_targets, two_ply_targets
+    if kind == "rollout":
+        return rollout_targets(W, boards, movers, seeds, trials, truncate)
+    return two_ply_targets(W, boards, movers)
 
 
 def mirrored(boards: np.ndarray, movers: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -42,9 +46,14 @@ class SearchTargetFit:
     """The state of the loop that a learner keeps: the torch copy of its net, Adam's moments and the
     worker pool (made on first use, not saved)."""
 
-    def __init__(self, hidden: int, n_inputs: int, lr: float, batch: int, epochs: int, workers: int):
+    def __init__(self, hidden: int, n_inputs: int, lr: float, batch: int, epochs: int, workers: int,
+                 backend: str = "local", ray_address: str = "", kind: str = "backup2", trials: int = 36,
+                 truncate: int = 6):
+        self.kind, self.trials, self.truncate = kind, int(trials), int(truncate)
         self.hidden, self.n_inputs = hidden, n_inputs
         self.lr, self.batch, self.epochs, self.workers = float(lr), int(batch), int(epochs), int(workers)
+        self.backend, self.ray_address = backend, ray_address
+        self._ray_started = False
         self._net = self._opt = None
         self._pool: ProcessPoolExecutor | None = None
         self._pending_opt: dict | None = None     # Adam's saved moments, applied when the net is made
@@ -66,16 +75,42 @@ class SearchTargetFit:
             returns[i], lengths[i] = pts, ln
         return np.concatenate(all_b), np.concatenate(all_m), returns, lengths
 
-    def targets(self, W: tuple, boards: np.ndarray, movers: np.ndarray) -> np.ndarray:
-        """2-ply backups of the positions, split over ``workers`` processes in order."""
+    def targets(self, W: tuple, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        """The targets of the positions (2-ply backups, or truncated rollouts whose dice come from
+        each position's seed), split in order over ``workers`` local processes or, with backend
+        ray, ``workers`` Ray tasks (on the cluster at ``ray_address``, else a local one)."""
+        args = (self.trials, self.truncate)
+        if self.backend == "ray":
+            return self._ray_targets(W, boards, movers, seeds)
         if self.workers <= 1 or len(boards) < 2 * self.workers:
-            return _targets_job(*W, boards, movers)
+            return _targets_job(self.kind, W, boards, movers, seeds, *args)
         if self._pool is None:
             import multiprocessing as mp
             self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
         cuts = np.linspace(0, len(boards), self.workers + 1).astype(int)
-        jobs = [self._pool.submit(_targets_job, *W, boards[a:b], movers[a:b]) for a, b in zip(cuts[:-1], cuts[1:])]
+        jobs = [self._pool.submit(_targets_job, self.kind, W, boards[a:b], movers[a:b], seeds[a:b], *args)
+                for a, b in zip(cuts[:-1], cuts[1:])]
         return np.concatenate([j.result() for j in jobs])
+
+    def _ray_targets(self, W: tuple, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        from engine.game import TdplayError
+        try:
+            import ray
+        except ImportError:
+            raise TdplayError("backend=ray needs ray (pip install 'tdplay[ray]')") from None
+        if not ray.is_initialized():
+            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if self.ray_address:
+                kw["address"] = self.ray_address
+            else:
+                kw["num_cpus"] = self.workers
+            ray.init(**kw)
+            self._ray_started = True
+        remote = ray.remote(num_cpus=1)(_targets_job)
+        cuts = np.linspace(0, len(boards), max(1, self.workers) + 1).astype(int)
+        refs = [remote.remote(self.kind, W, boards[a:b], movers[a:b], seeds[a:b], self.trials, self.truncate)
+                for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+        return np.concatenate(ray.get(refs))
 
     def fit(self, W: tuple, X: np.ndarray, Y: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
         """Minibatch Adam on the squared error of the sigmoid heads; W (numpy, float32) updated in
@@ -134,3 +169,7 @@ class SearchTargetFit:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        if self._ray_started:
+            import ray
+            ray.shutdown()
+            self._ray_started = False
