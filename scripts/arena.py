@@ -29,6 +29,36 @@ def parse_sprt(text: str) -> tuple[float, float]:
     return a, b
 
 
+def run_native(game_name: str, specs: Sequence[str], games: int | None, out: str | None, seed: int,
+               openings: str | None = None) -> int:
+    """``tdplay arena GAME --agents SPEC openspiel:mcts,sims=N --native``: the tdplay agent against
+    OpenSpiel's MCTS in OpenSpiel's own game (its C++ states, so the MCTS runs several times faster
+    than on the ``tdplay_*`` wrapper), from the game's openings with colours swapped; each game goes
+    to ``OUT/native.jsonl`` as it ends and a rerun continues it."""
+    from engine.registry import load_agent, load_game
+    from eval.arena import native_match
+    game = load_game(game_name)
+    if game.num_players != 2:
+        raise TdplayError(f"--native: {game_name} is not a two-player game")
+    opponent = load_agent(game, specs[1]) if len(specs) == 2 else None
+    if getattr(opponent, "bot_kind", None) != "mcts" or getattr(opponent, "rollouts", 1) != 1:
+        raise TdplayError("--native plays one agent against OpenSpiel's MCTS: --agents SPEC openspiel:mcts,sims=N")
+    sims, uct_c = opponent.sims, opponent.uct_c
+    ops = read_openings(openings) if openings else game.default_openings()
+    if out:
+        os.makedirs(out, exist_ok=True)
+    n = 100 if games is None else games
+    r = native_match(specs[0], game_name, games=n, sims=sims, seed=seed, uct_c=uct_c, openings=ops or None,
+                     out=os.path.join(out, "native.jsonl") if out else None,
+                     progress=lambda i, ret: print(f"game {i + 1}/{n}: {'win' if ret > 0 else 'draw' if ret == 0 else 'loss'}",
+                                                   flush=True))
+    lo, hi = r["score_ci"]
+    print(f"{specs[0]} vs {r['opponent']} in OpenSpiel's {game_name}: {r['wins']} / {r['draws']} / {r['losses']} "
+          f"(W / D / L) of {r['games']} from {r['openings'] or 'no'} openings, score {100 * r['score']:.1f}% "
+          f"(95% Wilson interval {100 * lo:.0f}-{100 * hi:.0f}%)")
+    return 0
+
+
 def label_entries(specs: Sequence[str], vs: str | None = None) -> tuple[list[str], str | None]:
     """The entries of a match, each spec given more than once labelled by its place: ``random random``
     -> ``random#1 random#2`` (the same agent playing itself; ``--vs`` counts as the last entry)."""

@@ -319,7 +319,8 @@ def cmd_arena(argv: list[str]) -> int:
                "  tdplay arena checkers --agents random alphabeta:depth=4 --sprt 0,50 --out runs/sprt\n"
                "  tdplay arena 2048 --agents random heuristic --games 50 --out runs/arena-2048\n"
                "  tdplay arena backgammon --agents pubeval random --games 40 --bench   # speed-up and overhead\n"
-               "  tdplay arena checkers --agents random random --games 10   # an agent against itself: random#1, random#2")
+               "  tdplay arena checkers --agents random random --games 10   # an agent against itself: random#1, random#2\n"
+               "  tdplay arena othello --agents heuristic:depth=2 openspiel:mcts,sims=200 --native --games 20 --out runs/native")
     p.add_argument("game", help="GAME or GAME:key=value,... (the game's parameters, e.g. rules=openspiel)")
     p.add_argument("--agents", nargs="+", required=True, metavar="SPEC", help="agent specs, e.g. random pubeval")
     p.add_argument("--games", type=COUNT, default=None,
@@ -334,14 +335,22 @@ def cmd_arena(argv: list[str]) -> int:
     p.add_argument("--bootstrap", type=at_least(0), default=200,
                    help="bootstrap resamples for the rating intervals (0: none)")
     p.add_argument("--bench", action="store_true", help="measure the arena's overhead and its speed-up with workers")
+    p.add_argument("--native", action="store_true",
+                   help="--agents SPEC openspiel:mcts,sims=N: play in OpenSpiel's own game (its C++ states; "
+                        "games to DIR/native.jsonl)")
     p.add_argument("--seed", type=SEED, default=0)
     a = p.parse_args(argv)
     name, game_params = game_arg(a.game)
     if a.out and not a.bench:
         out_dir(a.out)
-    from scripts.arena import label_entries, run_arena
+    from scripts.arena import label_entries, run_arena, run_native
     agents, vs = label_entries(a.agents, a.vs)
     try:
+        if a.native:
+            if a.vs or a.sprt or a.bench or a.workers != 1 or game_params:
+                raise TdplayError("--native takes --agents SPEC openspiel:mcts,..., --games, --seed, --out and "
+                                  "--openings only")
+            return run_native(name, a.agents, a.games, a.out, a.seed, a.openings)
         return run_arena(name, agents, a.games, a.out, a.seed, vs=vs, workers=a.workers, backend=a.backend,
                          ray_address=a.ray_address, sprt=a.sprt, openings=a.openings, bench=a.bench,
                          bootstrap=a.bootstrap, game_params=game_params)

@@ -110,3 +110,16 @@ def test_native_match_from_openings_resumes(tmp_path):
     assert len(log.read_text().splitlines()) == 7 and whole["openings"] == 3
     with pytest.raises(TdplayError, match="different match"):
         native_match("alphabeta:depth=1", "othello", games=6, sims=5, seed=3, openings=ops, out=str(log))
+
+
+def test_arena_native_runs_and_refuses_what_it_cannot_play(tmp_path, capsys):
+    from scripts.cli import main
+    out = tmp_path / "nat"
+    assert main(["arena", "othello", "--agents", "heuristic:depth=1", "openspiel:mcts,sims=5", "--native",
+                 "--games", "2", "--seed", "1", "--out", str(out)]) == 0
+    assert "of 2 from 1000 openings" in capsys.readouterr().out
+    assert len((out / "native.jsonl").read_text().splitlines()) == 3
+    assert main(["arena", "othello", "--agents", "heuristic:depth=1", "random", "--native"]) == 2
+    assert main(["arena", "2048", "--agents", "random", "openspiel:mcts", "--native"]) == 2
+    err = capsys.readouterr().err
+    assert "OpenSpiel's MCTS" in err and "not a two-player game" in err and "Traceback" not in err
