@@ -23,10 +23,15 @@ def warmup(game) -> None:
     states = play_random_game(game, rng)                      # move generation, afterstates
     decisions = [s for s in states if game.current_player(s) in (0, 1)]
     game.encoder().encode(decisions[:4])                      # tesauro198 encoding
+    game.encoder("tesauro200_v2").values(np.full((4, 5), 0.5), decisions[:4])   # its flags and consistent heads
     # training: online TD(lambda), the trace-free TD(0) step, and the mirrored update
     for kw in (dict(lam=0.7), dict(lam=0.0), dict(lam=0.0, mirror=True)):
         learner = BackgammonTDLearner(hidden=4, **kw)
         learner.play_episodes(1, 0)
+    for target in ("backup2", "rollout"):                     # learning from search: positions, targets, the fit
+        BackgammonTDLearner(hidden=4, target=target, trials=2, truncate=1).play_episodes(1, 0)
+    from .bearoff import build_bearoff
+    build_bearoff(2)                                          # the bearoff database's builder
     agent = learner.make_agent()                              # the generic greedy path (NumbaMLP)
     agent.reset(game, decisions[0].turn, rng)
     agent.act(decisions[0])
