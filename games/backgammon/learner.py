@@ -195,7 +195,7 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
     """``tdplay train backgammon`` entry point: the learner with ``--set`` overrides, and run defaults.
 
     Settings (``--set KEY=VALUE``; the keyword arguments of ``BackgammonTDLearner``):
-        hidden: hidden units of the 198-H-5 sigmoid net
+        hidden: hidden units of the 198-H-5 (or 200-H-5) sigmoid net
         alpha: initial step size; it halves every alpha_halflife games down to alpha_min
         lam: trace decay lambda of online TD(lambda) (0: the trace-free TD(0) step, about 1.4x faster)
         alpha_halflife: games over which the step size halves (0: constant)
@@ -207,10 +207,10 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         start_from: a model file whose weights the run starts from (with a new step-size schedule)
         encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and consistent heads)
         target: td (online TD towards the next position's value), backup2 (fit each position's 2-ply backup) or rollout (fit its truncated rollout)
-        lr: Adam's step size of the backup2 fit
-        batch: positions per minibatch of the backup2 fit
-        epochs: passes over each chunk's positions in the backup2 fit
-        workers: processes (or Ray tasks) that compute the backup2 targets (the same targets for any number)
+        lr: Adam's step size of the search-target fit (backup2, rollout)
+        batch: positions per minibatch of the search-target fit
+        epochs: passes over each chunk's positions in the search-target fit
+        workers: processes (or Ray tasks) that compute the search targets (the same targets for any number)
         backend: local (worker processes) or ray (Ray tasks; the targets are the same)
         ray_address: the Ray cluster to use with backend=ray (empty: start a local one)
         trials: games per position of a rollout target (the 36 first rolls rotated)
