@@ -507,6 +507,13 @@ def usage() -> str:
     lines = ["usage: tdplay COMMAND [options]   (tdplay COMMAND --help for each)", "", "commands:"]
     lines += [f"  {name:<11} {text}" for name, (_, text) in COMMANDS.items()]
     from engine.registry import game_names
+    own: dict[str, list[str]] = {}
+    for g in game_names():          # commands only some games declare (tdplay bearoff backgammon ...)
+        for word in game_commands(g):
+            if word not in COMMANDS:
+                own.setdefault(word, []).append(g)
+    if own:
+        lines += ["", "game commands:"] + [f"  {w:<11} {', '.join(gs)}" for w, gs in sorted(own.items())]
     lines += ["", f"games: {', '.join(game_names())}", "", "tdplay --version prints the version"]
     return "\n".join(lines)
 

@@ -315,3 +315,9 @@ def test_game_lists_leave_the_random_walk_out(tdplay):
     rc, out, err = tdplay("play", "nosuch")
     assert rc == 2 and "random_walk" not in err and "known games: 2048, backgammon, checkers" in err
     assert "random_walk" not in cli.usage()
+
+
+def test_usage_lists_the_commands_only_some_games_declare():
+    from scripts import cli
+    text = cli.usage()
+    assert "game commands:" in text and "bearoff     backgammon" in text
