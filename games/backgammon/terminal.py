@@ -23,7 +23,8 @@ HELP = """commands:
   a move in gnubg notation, e.g. 24/18 13/11, bar/22, 6/off, 8/4(2), 13/7*  (pass if no play)
   N          the N-th play of the 'moves' list
   moves      list every legal play
-  hint       the engine's top five plays with their equities
+  hint       the engine's top five plays with their equities, and the money cube decision
+             you had before this roll (Janowski's formula on the net's cubeless chances)
   board      show the board again
   help       this text
   quit       stop (end of input quits too)"""
@@ -223,7 +224,36 @@ class BackgammonTerminal(TerminalPlay):
                          + ("" if i == 0 else f"  {v - best:+.3f}"))
         for j, (m, v) in enumerate(extra):
             lines.append(f"  {len(rows) + j + 1}. {g.format_move(s, m):<26} {v:+.3f}  (1-ply; dropped by the filter)")
+        cube = self.cube_text(s)
+        if cube:
+            lines.append(cube)
         return "\n".join(lines)
+
+    def cube_text(self, s) -> str | None:
+        """The money cube decision the player on roll had before this roll (the game itself is
+        cubeless, so it is advice only): the cubeless heads of the position with that player to
+        roll, i.e. the average over the 21 rolls of the heads of the net's best 1-ply play (the
+        2-ply backup, ``search.two_ply_targets``), turned into cubeful equities by Janowski's
+        formulas (``cube.py``), cube centred, x from the board. None where the hint engine is not
+        the numba search on a backgammon net, or before the opening roll's play (no cube then)."""
+        from .cube import CENTRED, cube_decision, cube_efficiency, format_decision, on_roll_heads
+        from .search import BackgammonSearch, two_ply_targets
+        search = getattr(self.analyst, "search", None)
+        if not isinstance(search, BackgammonSearch) or s.turn not in (0, 1) \
+                or s.board == self.g.new_initial_state().board:
+            return None
+        try:
+            rows = np.frombuffer(s.board, np.int8).reshape(1, 2, 25)
+            heads0 = two_ply_targets((search.W1, search.b1, search.W2, search.b2), rows,
+                                     np.array([1 - s.turn], np.int64))[0]
+        except TdplayError:
+            return None
+        heads = on_roll_heads(heads0, s.turn)
+        d = cube_decision(heads, x=cube_efficiency(rows[0], s.turn), owner=CENTRED)
+        return (f"{format_decision(d)}\n"
+                f"  before this roll: win {d.p:.1%}, win gammon {heads[1]:.1%}, lose gammon {heads[3]:.1%}, "
+                f"cubeless {d.cubeless:+.3f} (the net's best 1-ply play averaged over the 21 rolls); "
+                f"doubled, the opponent should {d.response}")
 
     def coach_text(self, s, move) -> str:
         g = self.g
