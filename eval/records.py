@@ -18,6 +18,9 @@ def load_record(path: str, game_no: int) -> tuple[dict[str, Any], dict[str, Any]
     header, records = read_results(path)
     if header is None:
         raise TdplayError(f"{path}: empty results file")
+    if any(r.get("type") == "batch" for r in records):
+        raise TdplayError(f"{path}: a scores run's results (batches of games with their scores and lengths, "
+                          "no moves): there is no game to replay")
     for r in records:
         if r["id"] == game_no:
             return header, r

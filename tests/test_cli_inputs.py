@@ -321,3 +321,16 @@ def test_usage_lists_the_commands_only_some_games_declare():
     from scripts import cli
     text = cli.usage()
     assert "game commands:" in text and "bearoff     backgammon" in text
+
+
+def test_replay_of_a_scores_run_says_it_has_no_moves(tmp_path, capsys):
+    import json
+    from scripts.cli import main
+    path = tmp_path / "results.jsonl"
+    rows = [{"type": "header", "game": "2048", "agents": ["ntuple:model=m.npz"]},
+            {"type": "batch", "id": 0, "index": 0, "agents": [0], "seats": [0], "games": 2, "returns": [100.0, 200.0],
+             "lengths": [10, 20], "summaries": {}, "seconds": 0.1}]
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert main(["replay", str(path), "0"]) == 2
+    err = capsys.readouterr().err
+    assert "no game to replay" in err and "Traceback" not in err
