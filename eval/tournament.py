@@ -187,6 +187,10 @@ class Tournament:
             return batch_job_for(len(self.specs), job_id, self.cfg.batch, self.cfg.games, self.cfg.seed)
         return job_for(self.game.num_players, self.pairs, len(self.specs), job_id, self.openings)
 
+    def batch_seed(self, job_id: int) -> int:
+        """The seed batch job ``job_id`` of a batched tournament plays with (``eval.schedule.batch_job_for``)."""
+        return self._job(job_id).batch_seed
+
     def context(self) -> Context:
         return Context(self.game_ref, self.game_params, self.specs, self.cfg.seed, self.cfg.record_moves)
 

@@ -39,7 +39,8 @@ def scores_spec(model: str, ply: int, cache_bits: int = 22, limit: str | None = 
 
 
 def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chunk: int,
-                      model: str, ply: int, seed: int, limit: str | None, downgrade: int) -> None:
+                      model: str, ply: int, seed: int, limit: str | None, downgrade: int,
+                      batch_seed: Callable[[int], int]) -> None:
     """A scores file written before score runs were tournaments (a header with ``chunk``, rows of
     ``scores`` / ``moves`` / ``maxexp``) is rewritten in place as the tournament's results file of the same
     games; one of another run is refused in one line."""
@@ -74,7 +75,7 @@ def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chu
                 break                              # after a short chunk the old chunks are off the batch grid:
             played += len(sc)                      # those games are played again
             rec = {"type": "batch", "id": c, "pair": 0, "index": c * games_per_chunk, "games": len(sc),
-                   "agents": [0], "seats": [spec], "seed": seed, "batch_seed": (seed * 1_000_003 + c) % (2 ** 32),
+                   "agents": [0], "seats": [spec], "seed": seed, "batch_seed": batch_seed(c),
                    "returns": [float(x) for x in sc], "lengths": row["moves"],
                    "summaries": {"score": [float(x) for x in sc], "max_tile": [float(1 << e) for e in row["maxexp"]]},
                    "seconds": 0.0, "cpu": 0.0}
@@ -116,7 +117,8 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
                                      batch=chunk, record_moves=False, players=players,
                                      progress=lambda line: print(f"  {line}", file=f, flush=True))
     if out and os.path.exists(out) and os.path.getsize(out):
-        _migrate_old_file(out, tournament.header(), spec, chunk, model, ply, seed, limit, downgrade)
+        _migrate_old_file(out, tournament.header(), spec, chunk, model, ply, seed, limit, downgrade,
+                          tournament.batch_seed)    # one agent: batch c is job c
     before = {r["id"] for r in tournament.recorded()}
     if before:
         print(f"resuming {out}: {sum(r.get('games', 1) for r in tournament.recorded())} games already played",
