@@ -17,9 +17,10 @@ from engine.value import NumbaMLP, load_model, make_evaluator  # noqa: E402
 from games.backgammon.search import BackgammonSearch, make_search, weights_of  # noqa: E402
 
 
-@pytest.fixture(scope="module", params=["tesauro198_v1", "tesauro200_v2"])
+@pytest.fixture(scope="module", params=["tesauro198_v1", "tesauro200_v2", "tesauro211_v3"])
 def model(tmp_path_factory, request):
-    """A small trained net on each encoder (tesauro200_v2's search makes its heads consistent)."""
+    """A small trained net on each encoder (the search makes v2's and v3's heads consistent and
+    computes v3's features incrementally)."""
     from games.backgammon.learner import BackgammonTDLearner
 
     L = BackgammonTDLearner(hidden=10, init_seed=2, encoder=request.param)
@@ -91,7 +92,7 @@ def test_hook_and_agent(model, net_eval):
     assert make_search(object(), 2) is None
     assert isinstance(G.make_search(net, 3), BackgammonSearch)
     W1, b1, W2, b2 = weights_of(net)
-    assert weights_of(NumbaMLP.from_torch(net))[0].shape == W1.shape and W1.shape in ((10, 198), (10, 200))
+    assert weights_of(NumbaMLP.from_torch(net))[0].shape == W1.shape and W1.shape in ((10, 198), (10, 200), (10, 211))
     from engine.registry import load_agent
     agent = load_agent(G, f"td:model={model},ply=2")
     assert isinstance(agent.search, BackgammonSearch)  # the engine's td agent takes the game's fast search
@@ -101,7 +102,7 @@ def test_hook_and_agent(model, net_eval):
         assert agent.act(s) in G.legal_moves(s)
 
 
-@pytest.mark.parametrize("encoder", ["tesauro198_v1", "tesauro200_v2"])
+@pytest.mark.parametrize("encoder", ["tesauro198_v1", "tesauro200_v2", "tesauro211_v3"])
 def test_learner_agent_is_engine_greedy(encoder):
     from engine.agents import SearchAgent
     from games.backgammon.learner import BackgammonTDLearner

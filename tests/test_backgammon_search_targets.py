@@ -36,7 +36,7 @@ def _slow_backup(L, s_after):
                 x = enc.encode([a]).astype(np.float64)
                 hid = 1 / (1 + np.exp(-(x @ L.W1.T.astype(np.float64) + L.b1)))
                 h = 1 / (1 + np.exp(-(hid @ L.W2.T.astype(np.float64) + L.b2)))
-                if enc.size > K.N_INPUTS:
+                if K.consistent_inputs(enc.size):
                     h = consistent_heads(h, [a])
                 h = h[0]
             v = float(equity(h))
@@ -57,7 +57,7 @@ def _afterstates(n, seed=4):
     return out[::max(1, len(out) // n)][:n]
 
 
-@pytest.mark.parametrize("encoder", ["tesauro198_v1", "tesauro200_v2"])
+@pytest.mark.parametrize("encoder", ["tesauro198_v1", "tesauro200_v2", "tesauro211_v3"])
 def test_two_ply_backup_equals_slow_reference(encoder):
     L = BackgammonTDLearner(hidden=8, init_seed=3, encoder=encoder, lam=0.0)
     L.play_episodes(30, seed=1)

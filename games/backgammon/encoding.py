@@ -1,5 +1,5 @@
 """The TD-Gammon encoder ``tesauro198_v1``, its successor ``tesauro200_v2`` (two backgammon flags and
-consistent heads) and the heads' equity reducer.
+consistent heads), ``tesauro211_v3`` (v2 and 11 hand-made features) and the heads' equity reducer.
 
 Perspective: a fixed player-0 view with two side-to-move units. The value function's heads are
 probabilities from player 0's view, ``HEADS = (win, win_gammon, win_backgammon, lose_gammon,
@@ -87,6 +87,27 @@ class Tesauro200(Tesauro198):
         return equity(consistent_heads(heads, states))
 
 
+class Tesauro211(Tesauro200):
+    """``tesauro200_v2``'s 200 inputs (its heads made consistent the same way) and 11 hand-made
+    features in the spirit of TD-Gammon 2 / gnubg's inputs (``kernels.features_v3``), each player 0's
+    then player 1's, all in about [0, 1]:
+
+    * [200] / [201] pip count / 167 (the starting count; the bar counts 25);
+    * [202] contact: 1 while some checker still has to pass one of the other side's (``in_contact``);
+    * [203] / [204] shots: the fraction of the 36 rolls with which the *other* side, rolling next,
+      has a legal play that hits at least one of this side's blots (direct and combination shots,
+      blocked intermediate points, the bar first, every rule of the move generator; 0 out of contact);
+    * [205] / [206] the longest prime (run of consecutive points holding 2+ checkers) / 6, at most 1;
+    * [207] / [208] made points (2+ checkers) in the own home board / 6 (how hard the opponent's
+      bar checkers find to enter);
+    * [209] / [210] back checkers (in the opponent's home board or on the bar) / 5, at most 1: two
+      at the start, rarely more than five, so /5 uses the input's range where it varies (/15 would
+      keep it at or below 1/3 in almost every game)."""
+
+    name = "tesauro211_v3"
+    size = K.N_INPUTS_V3
+
+
 def _boards(states: Sequence[State]) -> tuple[np.ndarray, np.ndarray]:
     n = len(states)
     boards = np.empty((n, 2, 25), np.int8)
@@ -104,7 +125,7 @@ def consistent_heads(heads: np.ndarray, states: Sequence[State]) -> np.ndarray:
     return y.reshape(np.shape(heads))
 
 
-ENCODERS = {Tesauro198.name: Tesauro198, Tesauro200.name: Tesauro200}
+ENCODERS = {Tesauro198.name: Tesauro198, Tesauro200.name: Tesauro200, Tesauro211.name: Tesauro211}
 
 
 def encoder_for(game: Any, name: str | None = None) -> Tesauro198:

@@ -1,5 +1,6 @@
-"""Numba kernels for backgammon: move generation, the 198-unit encoding, the MLP forward pass and a
-whole greedy self-play game with online TD(lambda).
+"""Numba kernels for backgammon: move generation, the 198-unit encoding (and its successors, 200 units
+with the backgammon flags and 211 with the hand-made features of ``features_v3``), the MLP forward pass
+and a whole greedy self-play game with online TD(lambda).
 
 Board representation used by every kernel (and by ``State.board``): for each player ``p`` a row of
 25 small ints in that player's *own* numbering, ``row[i]`` = checkers on the player's point ``i+1``
@@ -24,6 +25,8 @@ _HASH_MASK = _HASH_SIZE - 1
 BEST_CLASS, N_KEPT, GENERATION = 0, 1, 2
 N_INPUTS = 198
 N_INPUTS_V2 = 200         # tesauro200_v2: the 198 and two "can still be backgammoned" flags
+N_FEATURES_V3 = 11        # tesauro211_v3's hand-made features (``features_v3``)
+N_INPUTS_V3 = N_INPUTS_V2 + N_FEATURES_V3   # tesauro211_v3: v2's 200 and the features
 N_HEADS = 5
 
 
@@ -345,10 +348,479 @@ def encode_row_v2(p0, p1, turn, out):
     out[199] = can_be_backgammoned(p1)
 
 
+# --------------------------------------------------------------------------------------------
+# encoding: tesauro211_v3 (tesauro200_v2's inputs and 11 hand-made features)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def consistent_inputs(n):
+    """Whether a net of ``n`` inputs has its heads made consistent (``make_consistent``):
+    tesauro200_v2 and tesauro211_v3 do, tesauro198_v1 does not."""
+    return n == N_INPUTS_V2 or n == N_INPUTS_V3
+
+
+@njit(cache=True, inline="always")
+def has_bg_flags(n):
+    """Whether inputs [198] / [199] are the two "can still be backgammoned" flags (v2 and v3)."""
+    return n == N_INPUTS_V2 or n == N_INPUTS_V3
+
+
+@njit(cache=True, inline="always")
+def pip_of(row):
+    """Pip count of a row (own numbering): sum of (point * checkers), the bar counting 25."""
+    p = np.int64(25) * row[24]
+    for i in range(24):
+        p += np.int64(i + 1) * row[i]
+    return p
+
+
+@njit(cache=True, inline="always")
+def longest_prime(row):
+    """The longest run of consecutive points (own 1..24) holding 2+ of the row's checkers, at most 6."""
+    best = 0
+    run = 0
+    for i in range(24):
+        if row[i] >= 2:
+            run += 1
+            if run > best:
+                best = run
+        else:
+            run = 0
+    return min(best, 6)
+
+
+@njit(cache=True, inline="always")
+def home_points(row):
+    """The row's made points (2+ checkers) among its own points 1..6."""
+    n = 0
+    for i in range(6):
+        if row[i] >= 2:
+            n += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def back_checkers(row):
+    """The row's checkers in the opponent's home board (own points 19..24) or on the bar."""
+    n = 0
+    for i in range(18, 25):
+        n += row[i]
+    return n
+
+
+@njit(cache=True, inline="always")
+def _roll_bit(a, b):
+    """Bit of the roll {a, b} (a >= b) in a 36-bit roll mask."""
+    return np.int64(1) << np.int64(6 * (a - 1) + (b - 1))
+
+
+def _direct_masks():
+    m = np.zeros(25, np.int64)
+    for dl in range(1, 7):
+        for o in range(1, 7):
+            m[dl] |= np.int64(1) << np.int64(6 * (max(dl, o) - 1) + (min(dl, o) - 1))
+    return m
+
+
+_DIRECT = _direct_masks()   # _DIRECT[dl]: the rolls with a die dl (a direct shot at distance dl)
+
+
+@njit(cache=True)
+def _shot_candidates(h, v):
+    """A superset of the rolls with which the hitter (row ``h``, own numbering) hits a blot of the
+    victim ``v``: bit ``_roll_bit(a, b)`` set where some checker of h (bar included) lies a die, the
+    sum of two different dice with one of the two intermediate points open, or 2..4 times a double
+    with every intermediate point open, in front of a blot. Ignores the bar rule and which dice must
+    be played, so only a necessary condition; ``_roll_hits`` decides."""
+    mask = np.int64(0)
+    for t in range(24):               # the blot on the hitter's point t + 1 (victim index 23 - t)
+        if v[23 - t] != 1:
+            continue
+        for s in range(t + 1, 25):
+            if h[s] == 0:
+                continue
+            dl = s - t
+            if dl <= 6:
+                mask |= _DIRECT[dl]
+            if 3 <= dl <= 11:
+                for a in range(dl // 2 + 1, 7):
+                    b = dl - a
+                    if b < 1 or b >= a:
+                        continue
+                    if v[23 - (t + a)] < 2 or v[23 - (t + b)] < 2:
+                        mask |= _roll_bit(a, b)
+            for d in range(max(1, (dl + 3) // 4), min(6, dl // 2) + 1):
+                j = dl // d
+                if j * d == dl:
+                    ok = True
+                    for q in range(1, j):
+                        if v[23 - (t + q * d)] >= 2:
+                            ok = False
+                            break
+                    if ok:
+                        mask |= _roll_bit(d, d)
+    return mask
+
+
+@njit(cache=True, inline="always")
+def _hits_at(v, t):
+    """Whether a checker landing on the hitter's index t (-1 = off) hits a blot of v."""
+    return t >= 0 and v[23 - t] == 1
+
+
+@njit(cache=True, inline="always")
+def _step(h, s, t, o):
+    """Move a checker of h from index s to t (-1 = off); the new count of checkers outside home."""
+    h[s] -= 1
+    if t >= 0:
+        h[t] += 1
+        if s >= 6 and t < 6:
+            o -= 1
+    elif s >= 6:
+        o -= 1
+    return o
+
+
+@njit(cache=True, inline="always")
+def _unstep(h, s, t):
+    h[s] += 1
+    if t >= 0:
+        h[t] -= 1
+
+
+@njit(cache=True)
+def _double_hits(h, v, d, nd):
+    """Whether some legal play of ``nd`` (1..4) steps of the double d by h hits a blot of v (h is
+    scratch: left modified). Legal plays are the longest sequences, enumerated with non-increasing
+    sources as ``gen_moves`` does; the victim's blocks never change during a play (a hit blot
+    blocked nothing), so ``v`` stays as it is."""
+    o0 = 0
+    for i in range(6, 25):
+        o0 += h[i]
+    best = 0
+    besthit = False
+    for s1 in range(24, -1, -1):
+        t1 = _dest(h, v, s1, d, o0)
+        if t1 == -2:
+            continue
+        x1 = _hits_at(v, t1)
+        if nd == 1:
+            if x1:
+                return True
+            best = 1
+            continue
+        o1 = _step(h, s1, t1, o0)
+        if best < 1:
+            best = 1
+            besthit = x1
+        elif best == 1:
+            besthit = besthit or x1
+        for s2 in range(s1, -1, -1):
+            t2 = _dest(h, v, s2, d, o1)
+            if t2 == -2:
+                continue
+            x2 = x1 or _hits_at(v, t2)
+            if nd == 2:
+                if x2:
+                    return True
+                best = 2
+                besthit = False
+                continue
+            o2 = _step(h, s2, t2, o1)
+            if best < 2:
+                best = 2
+                besthit = x2
+            elif best == 2:
+                besthit = besthit or x2
+            for s3 in range(s2, -1, -1):
+                t3 = _dest(h, v, s3, d, o2)
+                if t3 == -2:
+                    continue
+                x3 = x2 or _hits_at(v, t3)
+                if nd == 3:
+                    if x3:
+                        return True
+                    best = 3
+                    besthit = False
+                    continue
+                o3 = _step(h, s3, t3, o2)
+                if best < 3:
+                    best = 3
+                    besthit = x3
+                elif best == 3:
+                    besthit = besthit or x3
+                for s4 in range(s3, -1, -1):
+                    t4 = _dest(h, v, s4, d, o3)
+                    if t4 == -2:
+                        continue
+                    if x3 or _hits_at(v, t4):
+                        return True          # a full four-step play that hits
+                    best = 4
+                    besthit = False
+                _unstep(h, s3, t3)
+            _unstep(h, s2, t2)
+        _unstep(h, s1, t1)
+    return besthit
+
+
+@njit(cache=True)
+def _roll_hits(h, v, a, b):
+    """Whether some legal play of the roll (a, b) by h hits a blot of v (h is scratch). The rules
+    of ``gen_moves``: bar first, both dice if any order allows it, else the higher die if it can be
+    played alone, else the lower."""
+    if a == b:
+        return _double_hits(h, v, a, 4)
+    hi = max(a, b)
+    lo = min(a, b)
+    o = 0
+    for i in range(6, 25):
+        o += h[i]
+    any2 = False
+    hi1 = False
+    hit_hi1 = False
+    hit_lo1 = False
+    for order in range(2):
+        x = hi if order == 0 else lo
+        y = lo if order == 0 else hi
+        for s in range(24, -1, -1):
+            t = _dest(h, v, s, x, o)
+            if t == -2:
+                continue
+            hit = _hits_at(v, t)
+            if order == 0:
+                hi1 = True
+                hit_hi1 = hit_hi1 or hit
+            else:
+                hit_lo1 = hit_lo1 or hit
+            o1 = _step(h, s, t, o)
+            found = False
+            for s2 in range(24, -1, -1):
+                t2 = _dest(h, v, s2, y, o1)
+                if t2 == -2:
+                    continue
+                any2 = True
+                if hit or _hits_at(v, t2):
+                    found = True
+                    break
+            _unstep(h, s, t)
+            if found:
+                return True
+    if any2:
+        return False
+    if hi1:
+        return hit_hi1
+    return hit_lo1
+
+
+@njit(cache=True)
+def _sure_hit(h, v, a, b, w, nd):
+    """A quick proof that some legal play of (a, b) by h (no checker on its bar) hits a blot of v:
+    a combination shot of both dice, a direct shot after which the other die can still be played,
+    or a double's shot after which the rest of its ``nd`` steps can be played. False = no proof
+    (``_roll_hits`` decides). ``w`` is int8 scratch of 25."""
+    o0 = 0
+    for i in range(6, 25):
+        o0 += h[i]
+    for s in range(23, -1, -1):
+        if h[s] == 0:
+            continue
+        if a == b:
+            t = s
+            j = 0
+            hit = False
+            while j < nd:
+                t2 = t - a
+                if t2 < 0 or v[23 - t2] >= 2:
+                    break
+                j += 1
+                t = t2
+                if v[23 - t] == 1:
+                    hit = True
+                    break
+            if not hit:
+                continue
+            if j == nd:
+                return True
+            w[:] = h
+            w[s] -= 1
+            w[t] += 1
+            o = o0 - (1 if s >= 6 and t < 6 else 0)
+            need = nd - j
+            while need > 0:
+                moved = False
+                for s2 in range(24, -1, -1):
+                    t2 = _dest(w, v, s2, a, o)
+                    if t2 != -2:
+                        o = _step(w, s2, t2, o)
+                        moved = True
+                        break
+                if not moved:
+                    break
+                need -= 1
+            if need == 0:
+                return True
+            continue
+        for order in range(2):
+            x = a if order == 0 else b
+            y = b if order == 0 else a
+            t1 = s - x
+            if t1 < 0 or v[23 - t1] >= 2:
+                continue
+            t2 = t1 - y
+            if v[23 - t1] == 1:                  # a direct shot with x: is y still playable?
+                if t2 >= 0 and v[23 - t2] < 2:
+                    return True
+                w[:] = h
+                o = _step(w, s, t1, o0)
+                for s2 in range(24, -1, -1):
+                    if _dest(w, v, s2, y, o) != -2:
+                        return True
+            elif t2 >= 0 and v[23 - t2] == 1:    # a combination shot: both dice, always legal
+                return True
+    return False
+
+
+@njit(cache=True)
+def _sure_nondoubles(h, v):
+    """The non-double rolls proven to hit by some legal play of h (no checker on its bar): a
+    combination shot (both dice, always legal), or a direct shot with one die after which the other
+    can still be played, by the hitter going on or by a checker that could play it before (moving
+    one checker down never makes another's step illegal: blocks are the victim's and do not
+    change, the count outside home only falls). A bitmask of ``_roll_bit``."""
+    o0 = 0
+    for i in range(6, 25):
+        o0 += h[i]
+    play = np.zeros(7, np.int64)     # play[o]: bitmask of the sources with a legal step of o
+    have_play = False
+    sure = np.int64(0)
+    for t in range(24):
+        if v[23 - t] != 1:
+            continue
+        for s in range(t + 1, 24):
+            if h[s] == 0:
+                continue
+            dl = s - t
+            if dl <= 6:
+                for o in range(1, 7):
+                    if o == dl:
+                        continue
+                    bit = _roll_bit(max(dl, o), min(dl, o))
+                    if sure & bit:
+                        continue
+                    c = t - o
+                    ok = c >= 0 and v[23 - c] < 2
+                    if not ok:
+                        if not have_play:
+                            for s2 in range(24):
+                                if h[s2] > 0:
+                                    for o2 in range(1, 7):
+                                        if _dest(h, v, s2, o2, o0) != -2:
+                                            play[o2] |= np.int64(1) << np.int64(s2)
+                            have_play = True
+                        me = np.int64(1) << np.int64(s)
+                        pm = play[o]
+                        ok = (pm & ~me) != 0 or ((pm & me) != 0 and h[s] >= 2)
+                    if ok:
+                        sure |= bit
+            if 3 <= dl <= 11:
+                for a in range(dl // 2 + 1, 7):
+                    b = dl - a
+                    if b < 1 or b >= a:
+                        continue
+                    if v[23 - (t + a)] < 2 or v[23 - (t + b)] < 2:
+                        sure |= _roll_bit(a, b)
+    return sure
+
+
+@njit(cache=True)
+def shots_against(v, h, work):
+    """The number of the 36 rolls with which the hitter ``h`` (own numbering) can hit at least one
+    blot (a single checker on a point) of the victim ``v`` on its next roll, direct or combination
+    shots, from the bar first: a roll counts when some legal play of it (``gen_moves``' rules)
+    hits. ``work`` is int8 scratch of 50."""
+    mask = _shot_candidates(h, v)
+    if mask == 0:
+        return 0
+    n = 0
+    k = h[24]
+    sure = _sure_nondoubles(h, v) if k == 0 else np.int64(0)
+    for a in range(1, 7):
+        for b in range(1, a + 1):
+            bit = _roll_bit(a, b)
+            if not mask & bit:
+                continue
+            if a != b:
+                if k >= 2:        # both dice can only enter: a hit iff an entry point holds a blot
+                    hit = _hits_at(v, 24 - a) or _hits_at(v, 24 - b)
+                elif sure & bit:
+                    hit = True
+                else:
+                    work[:25] = h
+                    hit = _roll_hits(work[:25], v, a, b)
+            else:
+                e = 24 - a        # the entry point
+                if k == 0:
+                    hit = _sure_hit(h, v, a, a, work[:25], 4)
+                    if not hit:
+                        work[:25] = h
+                        hit = _double_hits(work[:25], v, a, 4)
+                elif v[23 - e] >= 2:
+                    hit = False   # nothing can be played
+                elif k >= 4 or v[23 - e] == 1:
+                    hit = v[23 - e] == 1   # entering hits, in every play
+                else:             # the k entries are forced; then 4 - k free steps
+                    ent = work[25:]
+                    ent[:] = h
+                    ent[24] = 0
+                    ent[e] += k
+                    hit = _sure_hit(ent, v, a, a, work[:25], 4 - k)
+                    if not hit:
+                        work[:25] = ent
+                        hit = _double_hits(work[:25], v, a, 4 - k)
+            if hit:
+                n += 1 if a == b else 2
+    return n
+
+
+@njit(cache=True)
+def features_v3(p0, p1, out):
+    """tesauro211_v3's 11 features of (p0, p1) into out[0:11], player 0's then player 1's:
+    [0] / [1] pip count / 167, [2] contact (``in_contact``), [3] / [4] shots against the side
+    (``shots_against``) / 36, [5] / [6] longest prime / 6, [7] / [8] made home points / 6,
+    [9] / [10] back checkers (opponent's home board and bar) / 5, at most 1."""
+    out[0] = pip_of(p0) / 167.0
+    out[1] = pip_of(p1) / 167.0
+    c = in_contact(p0, p1)
+    out[2] = 1.0 if c else 0.0
+    if c:
+        work = np.empty(50, np.int8)
+        out[3] = shots_against(p0, p1, work) / 36.0
+        out[4] = shots_against(p1, p0, work) / 36.0
+    else:                      # no contact: nobody can reach the other's checkers
+        out[3] = 0.0
+        out[4] = 0.0
+    out[5] = longest_prime(p0) / 6.0
+    out[6] = longest_prime(p1) / 6.0
+    out[7] = home_points(p0) / 6.0
+    out[8] = home_points(p1) / 6.0
+    out[9] = min(back_checkers(p0), 5) / 5.0
+    out[10] = min(back_checkers(p1), 5) / 5.0
+
+
+@njit(cache=True)
+def encode_row_v3(p0, p1, turn, out):
+    """tesauro211_v3: ``encode_row_v2``'s 200 inputs, then [200:211] = ``features_v3``."""
+    encode_row_v2(p0, p1, turn, out)
+    features_v3(p0, p1, out[N_INPUTS_V2:])
+
+
 @njit(cache=True, inline="always")
 def encode_into(p0, p1, turn, out):
-    """The encoding the row's length names: 198 (tesauro198_v1) or 200 (tesauro200_v2)."""
-    if out.shape[0] > N_INPUTS:
+    """The encoding the row's length names: 198 (tesauro198_v1), 200 (tesauro200_v2) or
+    211 (tesauro211_v3)."""
+    n = out.shape[0]
+    if n == N_INPUTS_V3:
+        encode_row_v3(p0, p1, turn, out)
+    elif n == N_INPUTS_V2:
         encode_row_v2(p0, p1, turn, out)
     else:
         encode_row(p0, p1, turn, out)
@@ -357,14 +829,14 @@ def encode_into(p0, p1, turn, out):
 @njit(cache=True)
 def encode_batch(boards, turns, out):
     """boards (n, 2, 25) int8 (row p = player p in own numbering), turns (n,) player to move;
-    out (n, 198) or (n, 200) picks the encoding."""
+    out (n, 198), (n, 200) or (n, 211) picks the encoding."""
     for r in range(boards.shape[0]):
         encode_into(boards[r, 0], boards[r, 1], turns[r], out[r])
 
 
 @njit(cache=True)
 def make_consistent(p0, p1, y):
-    """The rules every set of heads obeys (tesauro200_v2), applied in place to player-0 heads y:
+    """The rules every set of heads obeys (tesauro200_v2 and tesauro211_v3), applied in place to player-0 heads y:
     a gammon never more likely than the win, a backgammon never more than the gammon (both sides);
     no gammon (nor backgammon) for a side whose opponent has borne off a checker; in a race, no
     backgammon against a side that has no checker on the bar or in the winner's home board."""
@@ -595,7 +1067,7 @@ def _targets_into(winner, pts, out):
 def choose_play(W1, b1, W2, b2, X, out_me, out_opp, n, turn, eps):
     """The 1-ply choice of self-play among the n generated plays of player ``turn``: every afterstate
     encoded (into X, the opponent to move) and evaluated in one batch, its heads made consistent on
-    tesauro200_v2 and exact where the play ends the game; the best for the mover by equity or, with
+    tesauro200_v2 and tesauro211_v3 and exact where the play ends the game; the best for the mover by equity or, with
     probability eps, a uniformly random play. Returns (heads (n, 5), index of the play)."""
     for m in range(n):
         if turn == 0:
@@ -603,7 +1075,7 @@ def choose_play(W1, b1, W2, b2, X, out_me, out_opp, n, turn, eps):
         else:
             encode_into(out_opp[m], out_me[m], 0, X[m])
     Y = forward(W1, b1, W2, b2, X[:n])
-    if X.shape[1] > N_INPUTS:
+    if consistent_inputs(X.shape[1]):
         for m in range(n):
             if turn == 0:
                 make_consistent(out_me[m], out_opp[m], Y[m])
@@ -701,8 +1173,8 @@ def selfplay_td_game(W1, b1, W2, b2, alpha, lam, eps, seed, start_board, mirror)
     With lam = 0 the trace-free ``td0_update`` is used (the same step, far cheaper). With ``mirror``
     every update is made a second time on the colour-swapped afterstate towards the colour-swapped
     target (its own traces), which teaches the net the game's colour symmetry and doubles the updates.
-    A net of 200 inputs is on tesauro200_v2: its heads are made consistent (``make_consistent``)
-    before they are compared or used as targets.
+    A net of 200 inputs is on tesauro200_v2, one of 211 on tesauro211_v3: their heads are made
+    consistent (``make_consistent``) before they are compared or used as targets.
 
     Returns (player-0 points, decisions, sum of |delta| over heads and updates, number of updates)."""
     np.random.seed(seed)

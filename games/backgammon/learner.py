@@ -1,5 +1,5 @@
-"""TD-Gammon style learner: online TD(lambda) self-play on a 198-H-5 (or 200-H-5, ``encoder=tesauro200_v2``)
-sigmoid MLP, in numba.
+"""TD-Gammon style learner: online TD(lambda) self-play on a 198-H-5 (or 200-H-5, ``encoder=tesauro200_v2``,
+or 211-H-5, ``encoder=tesauro211_v3``) sigmoid MLP, in numba.
 
 Defaults: H = 80 hidden units, lambda = 0.7, alpha = 0.1 decaying.
 
@@ -195,7 +195,7 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
     """``tdplay train backgammon`` entry point: the learner with ``--set`` overrides, and run defaults.
 
     Settings (``--set KEY=VALUE``; the keyword arguments of ``BackgammonTDLearner``):
-        hidden: hidden units of the 198-H-5 (or 200-H-5) sigmoid net
+        hidden: hidden units of the 198-H-5 (or 200-H-5, 211-H-5) sigmoid net
         alpha: initial step size; it halves every alpha_halflife games down to alpha_min
         lam: trace decay lambda of online TD(lambda) (0: the trace-free TD(0) step, about 1.4x faster)
         alpha_halflife: games over which the step size halves (0: constant)
@@ -205,7 +205,7 @@ def make_learner(game: Backgammon, **settings: str) -> tuple[BackgammonTDLearner
         init_scale: the initial weights are uniform in [-init_scale, init_scale]
         mirror: repeat every update on the colour-swapped position and target
         start_from: a model file whose weights the run starts from (with a new step-size schedule)
-        encoder: tesauro198_v1 (TD-Gammon's 198 inputs) or tesauro200_v2 (two backgammon flags and consistent heads)
+        encoder: tesauro198_v1 (TD-Gammon's 198 inputs), tesauro200_v2 (two backgammon flags and consistent heads) or tesauro211_v3 (v2 and 11 hand-made features: pips, contact, shots, prime, home points, back checkers)
         target: td (online TD towards the next position's value), backup2 (fit each position's 2-ply backup) or rollout (fit its truncated rollout)
         lr: Adam's step size of the search-target fit (backup2, rollout)
         batch: positions per minibatch of the search-target fit

@@ -2,7 +2,7 @@
 
 Model file: the shared tdplay format of ``engine.value.save_model`` (tensors + JSON metadata,
 loadable with ``torch.load(weights_only=True)``), game "backgammon", encoder "tesauro198_v1" (a
-198-H-5 MLP) or "tesauro200_v2" (200-H-5), the MLP ``heads = sigmoid(W2 @ sigmoid(W1 @ x + b1) + b2)``; ``meta`` holds hidden size, heads
+198-H-5 MLP), "tesauro200_v2" (200-H-5) or "tesauro211_v3" (211-H-5), the MLP ``heads = sigmoid(W2 @ sigmoid(W1 @ x + b1) + b2)``; ``meta`` holds hidden size, heads
 and training info. Here the weights are numpy float32 ``W1`` (H x 198), ``b1`` (H), ``W2`` (5 x H),
 ``b2`` (5).
 """
@@ -20,13 +20,14 @@ from .encoding import ENCODERS, HEADS
 
 
 def forward(W1, b1, W2, b2, X) -> np.ndarray:
-    """Batched raw heads (n, 5) for inputs X (n, 198 or 200); numba kernel, dtype of the weights."""
+    """Batched raw heads (n, 5) for inputs X (n, 198, 200 or 211); numba kernel, dtype of the weights."""
     X = np.ascontiguousarray(X, dtype=W1.dtype)
     return K.forward(W1, b1, W2, b2, X)
 
 
 def encoder_of_inputs(n_inputs: int) -> str:
-    """The encoder a net's input count names (198: tesauro198_v1, 200: tesauro200_v2)."""
+    """The encoder a net's input count names (198: tesauro198_v1, 200: tesauro200_v2,
+    211: tesauro211_v3)."""
     for name, cls in ENCODERS.items():
         if cls.size == n_inputs:
             return name
@@ -59,8 +60,8 @@ def save_model(path: str, W1, b1, W2, b2, extra: dict[str, Any] | None = None) -
 
 
 def load_model(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-    """(W1, b1, W2, b2, info) as float32 numpy arrays of a 198-H-5 (tesauro198_v1) or 200-H-5
-    (tesauro200_v2) sigmoid backgammon model file; TdplayError (engine.value.ModelFileError) if the
+    """(W1, b1, W2, b2, info) as float32 numpy arrays of a 198-H-5 (tesauro198_v1), 200-H-5
+    (tesauro200_v2) or 211-H-5 (tesauro211_v3) sigmoid backgammon model file; TdplayError (engine.value.ModelFileError) if the
     file is missing, corrupt or for something else."""
     from engine.value import load_model as _load
 
@@ -69,7 +70,7 @@ def load_model(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     enc = ENCODERS.get(info.get("encoder"))
     if enc is None or len(net.layers) != 2 or cfg.get("hidden") != "sigmoid" or cfg.get("output") != "sigmoid" \
             or cfg["sizes"][0] != enc.size or cfg["sizes"][-1] != len(HEADS):
-        raise TdplayError(f"{path}: not a 198-H-5 or 200-H-5 sigmoid backgammon net "
+        raise TdplayError(f"{path}: not a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net "
                           f"(encoder {info.get('encoder')!r}, sizes {cfg.get('sizes')})")
     (W1, b1), (W2, b2) = ((np.ascontiguousarray(layer.weight.detach().numpy(), np.float32),
                            np.ascontiguousarray(layer.bias.detach().numpy(), np.float32)) for layer in net.layers)

@@ -1,5 +1,6 @@
 """Fast 1-, 2- and 3-ply search for backgammon: move generation, encoding and the 198-H-5 (or
-200-H-5, tesauro200_v2 with its consistent heads) forward pass all in numba, on the same weights as the generic ``td:`` agent.
+200-H-5, tesauro200_v2 with its consistent heads, or 211-H-5, tesauro211_v3 with its hand-made features
+and consistent heads) forward pass all in numba, on the same weights as the generic ``td:`` agent.
 
 Ply convention (engine.search): **1-ply** = greedy over afterstates; **2-ply** = for each kept
 candidate, the average over the 21 distinct rolls of the opponent's best 1-ply reply; **3-ply** =
@@ -59,11 +60,12 @@ class SearchWorkspace(NamedTuple):
     steps: np.ndarray         # (L, 4, 2) int8
     dice: np.ndarray          # (L, 4) int64
     pre: np.ndarray           # (1 + L, H) float64: hidden pre-activations, [0] scratch, [1 + lv] base of level lv
+    feats: np.ndarray         # (1 + L, N_FEATURES_V3) float64: tesauro211_v3's features, laid out as ``pre``
     values: np.ndarray        # (L, cap) float64: player-0 values of each level's plays
     hidden: np.ndarray        # (H,) float64: hidden activations
     order: np.ndarray         # (cap,) int64: filter order scratch
     nodes: np.ndarray         # (1,) int64: net evaluations so far
-    heads: np.ndarray         # (5,) float64: one evaluation's heads (made consistent on tesauro200_v2)
+    heads: np.ndarray         # (5,) float64: one evaluation's heads (made consistent on v2 and v3)
 
 
 def make_workspace(hidden: int) -> SearchWorkspace:
@@ -76,7 +78,8 @@ def make_workspace(hidden: int) -> SearchWorkspace:
         st=np.zeros((L, 4), np.int64), stk_me=np.zeros((L, 5, 25), np.int8),
         stk_opp=np.zeros((L, 5, 25), np.int8), src=np.zeros((L, 5), np.int64),
         anych=np.zeros((L, 5), np.bool_), steps=np.zeros((L, 4, 2), np.int8), dice=np.zeros((L, 4), np.int64),
-        pre=np.zeros((1 + L, hidden), np.float64), values=np.zeros((L, cap), np.float64),
+        pre=np.zeros((1 + L, hidden), np.float64), feats=np.zeros((1 + L, K.N_FEATURES_V3), np.float64),
+        values=np.zeros((L, cap), np.float64),
         hidden=np.zeros(hidden, np.float64), order=np.zeros(cap, np.int64), nodes=np.zeros(1, np.int64),
         heads=np.zeros(5, np.float64))
 
@@ -112,8 +115,9 @@ def _point_delta(W1T, old, new, base, acc):
 
 
 @njit(cache=True)
-def _pre_full(W1T, b1, p0, p1, to_move, acc):
-    """Hidden pre-activations b1 + W1 x of the tesauro198 encoding of (p0, p1, to_move)."""
+def _pre_full(W1T, b1, p0, p1, to_move, acc, feat):
+    """Hidden pre-activations b1 + W1 x of the encoding (the input count of W1T names it) of
+    (p0, p1, to_move); on tesauro211_v3 its features are left in ``feat`` for ``_pre_delta``."""
     for j in range(acc.shape[0]):
         acc[j] = b1[j]
     n0 = 0
@@ -138,17 +142,24 @@ def _pre_full(W1T, b1, p0, p1, to_move, acc):
     if n1 < 15:
         _add_row(W1T, 195, (15 - n1) / 15.0, acc)
     _add_row(W1T, 196 if to_move == 0 else 197, 1.0, acc)
-    if W1T.shape[0] > K.N_INPUTS:     # tesauro200_v2's flags
+    if K.has_bg_flags(W1T.shape[0]):     # tesauro200_v2's flags (also tesauro211_v3's)
         if K.can_be_backgammoned(p0):
             _add_row(W1T, 198, 1.0, acc)
         if K.can_be_backgammoned(p1):
             _add_row(W1T, 199, 1.0, acc)
+    if W1T.shape[0] == K.N_INPUTS_V3:   # tesauro211_v3's features
+        K.features_v3(p0, p1, feat)
+        for i in range(K.N_FEATURES_V3):
+            if feat[i] != 0.0:
+                _add_row(W1T, K.N_INPUTS_V2 + i, feat[i], acc)
 
 
 @njit(cache=True)
-def _pre_delta(W1T, base, b0, b1r, p0, p1, acc):
+def _pre_delta(W1T, base, b0, b1r, p0, p1, acc, bfeat, feat):
     """Pre-activations of (p0, p1) from those (``base``) of (b0, b1r) with the same side to move:
-    only the inputs of points whose counts differ are touched."""
+    only the inputs of points whose counts differ are touched. tesauro211_v3's features are global:
+    those of (p0, p1) are computed into ``feat`` and the rows of their change from the base's
+    (``bfeat``, left by ``_pre_full``) added."""
     for j in range(acc.shape[0]):
         acc[j] = base[j]
     s0 = 0
@@ -180,19 +191,25 @@ def _pre_delta(W1T, base, b0, b1r, p0, p1, acc):
         _add_row(W1T, 194, (p1[24] - b1r[24]) / 2.0, acc)
     if t1 != s1:
         _add_row(W1T, 195, (s1 - t1) / 15.0, acc)
-    if W1T.shape[0] > K.N_INPUTS:     # tesauro200_v2's flags
+    if K.has_bg_flags(W1T.shape[0]):     # tesauro200_v2's flags (also tesauro211_v3's)
         f = K.can_be_backgammoned(p0) - K.can_be_backgammoned(b0)
         if f != 0:
             _add_row(W1T, 198, float(f), acc)
         f = K.can_be_backgammoned(p1) - K.can_be_backgammoned(b1r)
         if f != 0:
             _add_row(W1T, 199, float(f), acc)
+    if W1T.shape[0] == K.N_INPUTS_V3:   # tesauro211_v3's features
+        K.features_v3(p0, p1, feat)
+        for i in range(K.N_FEATURES_V3):
+            d = feat[i] - bfeat[i]
+            if d != 0.0:
+                _add_row(W1T, K.N_INPUTS_V2 + i, d, acc)
 
 
 @njit(cache=True, fastmath=True)
 def _heads_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
     """Player-0 heads (into ``y``) of position (p0, p1) from its hidden pre-activations: sigmoid
-    hidden, five sigmoid heads, made consistent when ``consistent`` (tesauro200_v2)."""
+    hidden, five sigmoid heads, made consistent when ``consistent`` (tesauro200_v2, tesauro211_v3)."""
     H = acc.shape[0]
     for j in range(H):
         h[j] = 1.0 / (1.0 + np.exp(-acc[j]))
@@ -222,12 +239,12 @@ def _after_value0(W1T, b1, W2, b2, ws, me, opp, mover):
         pts = K._result_points(me, opp)
         return float(pts) if mover == 0 else -float(pts)
     acc = ws.pre[0]
-    cons = W1T.shape[0] > K.N_INPUTS
+    cons = K.consistent_inputs(W1T.shape[0])
     ws.nodes[0] += 1
     if mover == 0:
-        _pre_full(W1T, b1, me, opp, 1, acc)
+        _pre_full(W1T, b1, me, opp, 1, acc, ws.feats[0])
         return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, me, opp, cons)
-    _pre_full(W1T, b1, opp, me, 0, acc)
+    _pre_full(W1T, b1, opp, me, 0, acc, ws.feats[0])
     return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, opp, me, cons)
 
 
@@ -239,13 +256,15 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
     out_me = ws.out_me[lv]
     out_opp = ws.out_opp[lv]
     base = ws.pre[1 + lv]
+    bfeat = ws.feats[1 + lv]
     acc = ws.pre[0]
+    feat = ws.feats[0]
     h = ws.hidden
-    cons = W1T.shape[0] > K.N_INPUTS
+    cons = K.consistent_inputs(W1T.shape[0])
     if mover == 0:
-        _pre_full(W1T, b1, me, opp, 1, base)
+        _pre_full(W1T, b1, me, opp, 1, base, bfeat)
     else:
-        _pre_full(W1T, b1, opp, me, 0, base)
+        _pre_full(W1T, b1, opp, me, 0, base, bfeat)
     for k in range(n):
         nme = out_me[k]
         nopp = out_opp[k]
@@ -257,10 +276,10 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
             vals[k] = float(pts) if mover == 0 else -float(pts)
             continue
         if mover == 0:
-            _pre_delta(W1T, base, me, opp, nme, nopp, acc)
+            _pre_delta(W1T, base, me, opp, nme, nopp, acc, bfeat, feat)
             vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nme, nopp, cons)
         else:
-            _pre_delta(W1T, base, opp, me, nopp, nme, acc)
+            _pre_delta(W1T, base, opp, me, nopp, nme, acc, bfeat, feat)
             vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nopp, nme, cons)
     ws.nodes[0] += n
 
@@ -379,22 +398,24 @@ def backup_heads(W1T, b1, W2, b2, ws, boards, movers, rd1, rd2, rp, out):
     """The 2-ply backup of each afterstate: out[i] = the player-0 heads of position i (boards[i] the
     rows of players 0 and 1, movers[i] the player who just played, the other to roll) as the
     average over the 21 rolls of the heads of the roller's best 1-ply reply (by equity; heads
-    consistent on tesauro200_v2, exact 0/1 where the reply ends the game) — the self-play target
+    consistent on tesauro200_v2 and tesauro211_v3, exact 0/1 where the reply ends the game) — the self-play target
     that a search gives instead of one sampled roll."""
     y = ws.heads
     base = ws.pre[1]
+    bfeat = ws.feats[1]
     acc = ws.pre[0]
+    feat = ws.feats[0]
     h = ws.hidden
-    cons = W1T.shape[0] > K.N_INPUTS
+    cons = K.consistent_inputs(W1T.shape[0])
     best_y = np.empty(5, np.float64)
     for i in range(boards.shape[0]):
         roller = 1 - movers[i]
         me = boards[i, roller]
         opp = boards[i, 1 - roller]
         if roller == 0:
-            _pre_full(W1T, b1, me, opp, 1, base)
+            _pre_full(W1T, b1, me, opp, 1, base, bfeat)
         else:
-            _pre_full(W1T, b1, opp, me, 0, base)
+            _pre_full(W1T, b1, opp, me, 0, base, bfeat)
         for k in range(5):
             out[i, k] = 0.0
         for r in range(rd1.shape[0]):
@@ -409,10 +430,10 @@ def backup_heads(W1T, b1, W2, b2, ws, boards, movers, rd1, rd2, rp, out):
                 if s == 0:
                     K._targets_into(roller, K._result_points(nme, nopp), y)
                 elif roller == 0:
-                    _pre_delta(W1T, base, me, opp, nme, nopp, acc)
+                    _pre_delta(W1T, base, me, opp, nme, nopp, acc, bfeat, feat)
                     _heads_of_pre(W2, b2, acc, h, y, nme, nopp, cons)
                 else:
-                    _pre_delta(W1T, base, opp, me, nopp, nme, acc)
+                    _pre_delta(W1T, base, opp, me, nopp, nme, acc, bfeat, feat)
                     _heads_of_pre(W2, b2, acc, h, y, nopp, nme, cons)
                 v = 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
                 if m == 0 or (roller == 0 and v > best) or (roller == 1 and v < best):
@@ -434,7 +455,7 @@ def rollout_heads(W1T, b1, W2, b2, ws, boards, movers, seeds, trials, truncate, 
     y = ws.heads
     acc = ws.pre[0]
     h = ws.hidden
-    cons = W1T.shape[0] > K.N_INPUTS
+    cons = K.consistent_inputs(W1T.shape[0])
     board = np.empty((2, 25), np.int8)
     for i in range(boards.shape[0]):
         np.random.seed(seeds[i])
@@ -471,7 +492,7 @@ def rollout_heads(W1T, b1, W2, b2, ws, boards, movers, seeds, trials, truncate, 
                     break
                 side = 1 - side
             if not ended:
-                _pre_full(W1T, b1, board[0], board[1], side, acc)
+                _pre_full(W1T, b1, board[0], board[1], side, acc, ws.feats[0])
                 _heads_of_pre(W2, b2, acc, h, y, board[0], board[1], cons)
                 ws.nodes[0] += 1
             for k in range(5):
@@ -480,10 +501,10 @@ def rollout_heads(W1T, b1, W2, b2, ws, boards, movers, seeds, trials, truncate, 
 
 def rollout_targets(net: Any, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray, trials: int,
                     truncate: int, ws: SearchWorkspace | None = None) -> np.ndarray:
-    """``rollout_heads`` of afterstates under a 198-H-5 or 200-H-5 sigmoid net: (n, 5) player-0 heads."""
+    """``rollout_heads`` of afterstates under a 198-H-5, 200-H-5 or 211-H-5 sigmoid net: (n, 5) player-0 heads."""
     W = weights_of(net)
     if W is None:
-        raise TdplayError("rollout targets need a 198-H-5 or 200-H-5 sigmoid backgammon net")
+        raise TdplayError("rollout targets need a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net")
     W1, b1, W2, b2 = W
     ws = ws if ws is not None else make_workspace(W1.shape[0])
     out = np.empty((len(boards), 5), np.float64)
@@ -494,11 +515,11 @@ def rollout_targets(net: Any, boards: np.ndarray, movers: np.ndarray, seeds: np.
 
 
 def two_ply_targets(net: Any, boards: np.ndarray, movers: np.ndarray, ws: SearchWorkspace | None = None) -> np.ndarray:
-    """``backup_heads`` of afterstates (boards (n, 2, 25) int8, movers (n,)) under a 198-H-5 or
-    200-H-5 sigmoid net: (n, 5) float64 player-0 heads."""
+    """``backup_heads`` of afterstates (boards (n, 2, 25) int8, movers (n,)) under a 198-H-5,
+    200-H-5 or 211-H-5 sigmoid net: (n, 5) float64 player-0 heads."""
     W = weights_of(net)
     if W is None:
-        raise TdplayError("two-ply targets need a 198-H-5 or 200-H-5 sigmoid backgammon net")
+        raise TdplayError("two-ply targets need a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net")
     W1, b1, W2, b2 = W
     ws = ws if ws is not None else make_workspace(W1.shape[0])
     out = np.empty((len(boards), 5), np.float64)
@@ -511,7 +532,8 @@ def two_ply_targets(net: Any, boards: np.ndarray, movers: np.ndarray, ws: Search
 # the Search-compatible class
 # --------------------------------------------------------------------------------------------
 def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(W1, b1, W2, b2) float64 of a 198-H-5 (tesauro198_v1) or 200-H-5 (tesauro200_v2) sigmoid MLP given as a torch ``build_mlp`` net, an
+    """(W1, b1, W2, b2) float64 of a 198-H-5 (tesauro198_v1), 200-H-5 (tesauro200_v2) or 211-H-5
+    (tesauro211_v3) sigmoid MLP given as a torch ``build_mlp`` net, an
     ``engine.value.NumbaMLP`` or a 4-tuple of arrays; None if it is some other network."""
     if isinstance(net, (tuple, list)) and len(net) == 4:
         ws = [np.ascontiguousarray(np.asarray(w, np.float64)) for w in net]
@@ -536,7 +558,7 @@ def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     else:
         return None
     W1, b1, W2, b2 = ws
-    if W1.ndim != 2 or W1.shape[1] not in (K.N_INPUTS, K.N_INPUTS_V2) or W2.shape != (5, W1.shape[0]) \
+    if W1.ndim != 2 or W1.shape[1] not in (K.N_INPUTS, K.N_INPUTS_V2, K.N_INPUTS_V3) or W2.shape != (5, W1.shape[0]) \
             or b1.shape != (W1.shape[0],) or b2.shape != (5,):
         return None
     return W1, b1, W2, b2
@@ -544,7 +566,7 @@ def weights_of(net: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 class BackgammonSearch:
     """The whole 1/2/3-ply expectimax in numba, with the shape of ``engine.search.Search``: built from
-    a 198-H-5 or 200-H-5 net (the input count names the encoder) and ``Limits(depth=ply)`` (depth only: 1, 2 or 3), ``search(state) -> SearchResult``,
+    a 198-H-5, 200-H-5 or 211-H-5 net (the input count names the encoder) and ``Limits(depth=ply)`` (depth only: 1, 2 or 3), ``search(state) -> SearchResult``,
     ``reset()``.
 
     ``result.scores`` ranks the root candidates searched at full depth (mover's view, best first),
@@ -555,7 +577,7 @@ class BackgammonSearch:
                  deep_margin: float | None = DEEP_MARGIN, game: Any = None):
         ws = weights_of(net)
         if ws is None:
-            raise TdplayError("the fast backgammon search needs a 198-H-5 or 200-H-5 sigmoid net")
+            raise TdplayError("the fast backgammon search needs a 198-H-5, 200-H-5 or 211-H-5 sigmoid net")
         if limits.time is not None or limits.nodes is not None:
             raise TdplayError("the fast backgammon search is limited by depth only; "
                               "engine.search.Expectimax takes time and node limits")
@@ -626,7 +648,7 @@ class BackgammonSearch:
 def make_search(net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
                 margin: float | None = None, game: Any = None) -> BackgammonSearch | None:
     """The game hook: the fast search for a ``td:`` agent, or None where it does not apply (a time
-    limit, a net that is not 198-H-5 sigmoid, ply outside 1..3), so the caller falls back to the
+    limit, a net that is not a 198/200/211-H-5 sigmoid one, ply outside 1..3), so the caller falls back to the
     generic search. ``keep`` / ``margin`` None = gnubg-style defaults (8 within 0.16 at the root,
     2 within 0.04 for the replies inside a 3-ply search); a given ``margin`` applies to both levels,
     a given ``keep`` to the root only."""
@@ -643,7 +665,7 @@ DEFAULT_MODEL = "models/backgammon/model.pt"
 def td_search(game: Any, net: Any, ply: int, *, time_s: float | None = None, keep: int | None = None,
               margin: float | None = None, encoder: str | None = None) -> BackgammonSearch | None:
     """The game's ``make_search`` capability for ``td:`` agents: the numba 1/2/3-ply search on ``net``
-    (a 198-H-5 sigmoid MLP on tesauro198_v1 or 200-H-5 on tesauro200_v2), or None where it does not
+    (a 198-H-5 sigmoid MLP on tesauro198_v1, 200-H-5 on tesauro200_v2 or 211-H-5 on tesauro211_v3), or None where it does not
     apply (the generic search then)."""
     from games.backgammon.encoding import ENCODERS
     ws = weights_of(net)   # its input count names the encoder; a named one must agree
