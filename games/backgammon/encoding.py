@@ -75,13 +75,7 @@ class Tesauro200(Tesauro198):
     board) — the inputs and overrides of the published raw-input reference nets."""
 
     name = "tesauro200_v2"
-    size = K.N_INPUTS_V2
-
-    def encode(self, states: Sequence[State]) -> np.ndarray:
-        boards, turns = _boards(states)
-        out = np.empty((len(states), self.size), np.float32)
-        K.encode_batch(boards, turns, out)
-        return out
+    size = K.N_INPUTS_V2       # encode: Tesauro198's, the kernels pick the layout by the row length
 
     def values(self, heads: np.ndarray, states: Sequence[State]) -> np.ndarray:
         return equity(consistent_heads(heads, states))

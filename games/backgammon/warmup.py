@@ -24,6 +24,7 @@ def warmup(game) -> None:
     decisions = [s for s in states if game.current_player(s) in (0, 1)]
     game.encoder().encode(decisions[:4])                      # tesauro198 encoding
     game.encoder("tesauro200_v2").values(np.full((4, 5), 0.5), decisions[:4])   # its flags and consistent heads
+    game.encoder("tesauro211_v3").encode(decisions[:4])       # the hand-made features
     # training: online TD(lambda), the trace-free TD(0) step, and the mirrored update
     for kw in (dict(lam=0.7), dict(lam=0.0), dict(lam=0.0, mirror=True)):
         learner = BackgammonTDLearner(hidden=4, **kw)
@@ -41,6 +42,9 @@ def warmup(game) -> None:
         search = BackgammonSearch(weights, Limits(depth=ply), keep=2, deep_keep=1, game=game)
         search.search(s)
         search.evaluate_moves(s, game.legal_moves(s)[:1])
+    v3 = BackgammonTDLearner(hidden=4, lam=0.0, encoder="tesauro211_v3")   # its self-play and search
+    v3.play_episodes(1, 0)
+    BackgammonSearch((v3.W1, v3.b1, v3.W2, v3.b2), Limits(depth=2), keep=2, game=game).search(s)
     net = NumbaMLP([K.N_INPUTS, 4, 5], "sigmoid", "sigmoid", list(weights))
     build_search(game, make_evaluator(game.encoder(), net), 2, 0.01, 2, None).search(s)   # td:...,time=S
     # bench: batch move counting and encoding
