@@ -1,4 +1,4 @@
-"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH]``.
+"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH][,egdb=auto|off|PATH]``.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
 ``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
@@ -6,6 +6,19 @@ written by ``engine.value.save_model`` (game ``checkers``, encoder ``checkers32_
 with one tanh output: the side to move's value in [-1, 1]); its weights are converted to the numba
 MLP that the alpha-beta search evaluates. ``td:model=PATH,ply=N[,time=S]`` reaches the same search
 through ``Checkers.make_search`` (``NetSearch`` below).
+
+``egdb=auto`` (default) probes the project's endgame database (``games.checkers.egdb``, built by
+``tdplay egdb checkers build --pieces 5``) from its default folder when one is built there (the
+largest piece count whose slices are all present), and plays without one otherwise; ``egdb=off``
+never uses one; ``egdb=PATH`` reads the database in folder PATH (an error if none is there). With a
+database of N pieces, every position of at most N pieces in the search takes its exact value (a win
+``MATE`` minus the plies to mate, so shorter wins are preferred; a loss the opposite; a draw 0), and
+a position of at most N pieces on the board is played from the database without a search: a won
+one to the successor with the shortest distance to mate, a lost one to the longest resistance, a
+drawn one to a drawing successor. The database values ignore the 40-move rule (a database win can
+need more than 80 quiet plies; see the report in ``tests/test_checkers_egdb_search.py``). The
+database is read (about 150 MB in memory for 5 pieces, shared by the process's agents) at the
+first move whose position has at most N + 6 pieces.
 
 The agent is deterministic for a given position and history (the transposition table is cleared
 at ``reset``); seat rotation and the ACF opening ballots (``games.checkers.openings``) give variety.
@@ -18,6 +31,7 @@ from typing import Any
 from engine.game import TdplayError
 from engine.params import Spec, bind, split_items, typed_params
 from engine.search import Limits, SearchResult
+from games.checkers import egdb as egdb_mod
 from games.checkers.model import net_from_torch
 from games.checkers.search import MATE, CheckersAlphaBeta, Net
 
@@ -84,15 +98,48 @@ class NetSearch:
         return rows[:top]
 
 
+EGDB_MARGIN = 6        # the database is read at the first position of at most its pieces + this
+
+
+def egdb_source(egdb: str | None) -> tuple[str, int] | None:
+    """(folder, pieces) of an ``egdb=`` option: ``auto``/None the default folder's database if one is
+    built (else None), ``off`` None, a folder its database (TdplayError if it holds none)."""
+    if egdb is None or egdb == "auto":
+        folder = egdb_mod.default_dir()
+        n = egdb_mod.complete_pieces(folder)
+        return (folder, n) if n >= 2 else None
+    if egdb == "off":
+        return None
+    n = egdb_mod.complete_pieces(egdb)
+    if n < 2:
+        raise TdplayError(f"agent alphabeta: egdb={egdb}: no checkers endgame database there "
+                          f"(tdplay egdb checkers build --pieces 5 --out {egdb}); use egdb=auto or egdb=off")
+    return egdb, n
+
+
 class AlphaBetaAgent:
-    def __init__(self, depth=None, time=None, nodes=None, net: Net | None = None, label="material"):
+    def __init__(self, depth=None, time=None, nodes=None, net: Net | None = None, label="material",
+                 egdb: str | None = "auto"):
         if depth is None and time is None and nodes is None:
             depth = 6
         self.depth, self.time, self.nodes = depth, time, nodes
         self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time))
+        self.egdb_source = egdb_source(egdb)
         parts = [f"depth={depth}" if depth else "", f"time={time}" if time else "", f"nodes={nodes}" if nodes else ""]
         self.name = "alphabeta:" + ",".join(p for p in parts if p) + ("" if label == "material" else f",eval={label}")
+        if egdb not in (None, "auto"):
+            self.name += f",egdb={egdb}"
         self.last = None
+
+    def _load_egdb(self, state) -> None:
+        src = self.egdb_source
+        if src is None or self.searcher.egdb is not None:
+            return
+        if bin(state.b | state.w).count("1") <= src[1] + EGDB_MARGIN:
+            try:
+                self.searcher.egdb = egdb_mod.search_tables(src[1], src[0])
+            except (OSError, ValueError) as e:
+                raise TdplayError(f"agent alphabeta: endgame database in {src[0]}: {e}") from None
 
     def reset(self, game, player, rng) -> None:
         self.game, self.player = game, player
@@ -100,6 +147,7 @@ class AlphaBetaAgent:
         self.searcher.reset()
 
     def act(self, state):
+        self._load_egdb(state)
         self.last = self.searcher.search(state)
         if self.last.move is None:
             raise TdplayError("alphabeta: no legal move in this position")
@@ -113,7 +161,7 @@ def _td_eval(model: str | None = None) -> str | None:
 
 @typed_params("agent alphabeta")
 def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
-                         eval: Spec | None = None, model: str | None = None):
+                         eval: Spec | None = None, model: str | None = None, egdb: str = "auto"):
     d, t, n = depth, time, nodes
     ev = eval or Spec("material", {}, "material")
     model_path = model
@@ -130,7 +178,7 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
         net = load_net(model_path)
     elif ev.kind != "material" or ev.params:
         raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material or td:model=PATH")
-    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev))
+    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb)
 
 
 def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:

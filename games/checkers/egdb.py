@@ -77,7 +77,18 @@ API::
 
 ``probe`` returns ``Probe(result, distance)`` for the side to move (result 1 win, 0 draw, -1 loss;
 distance in plies to mate, 0 for a draw) or ``None`` when the position has more pieces than the
-database. Nothing here is wired into the search yet.
+database.
+
+In the search
+-------------
+``search_tables(pieces, out)`` packs a finished database for the numba alpha-beta
+(``games.checkers.search``) into one byte per index, ``code``: 0 unused, 1 draw, ``2 + distance`` for
+a win or a loss (the parity tells which: wins are odd distances, losses even), read slice by slice
+(about 150 MB in memory for <= 5 pieces; uint16 only if a distance passes 253), cached per folder
+and piece count so that the agents of one process share it. ``probe_code(b, w, k, t, code, sig_off,
+binom)`` is the njit probe the search calls: the same ``_index`` ranking as the build, no second
+copy. ``complete_pieces(folder)`` is the largest piece count whose slices are all on disk (what
+``egdb=auto`` loads).
 """
 from __future__ import annotations
 
@@ -734,3 +745,108 @@ def summary(db: CheckersEGDB) -> list[str]:
                      f"{win:,} wins, {loss:,} losses, {draw:,} draws; longest mate {mx} plies; "
                      f"{nbytes / 1e6:.2f} MB on disk; {sec:.1f} s built")
     return lines
+
+
+# ---- tables for the search ---------------------------------------------------------------------
+CODE_NONE, CODE_DRAW, CODE_BASE = 0, 1, 2
+
+
+def complete_pieces(folder: str | None = None) -> int:
+    """The largest n (2..MAX_PIECES) such that every slice of <= n pieces is on disk in ``folder``
+    (default ``default_dir()``); 0 when not even the 2-piece slices are there. Only file names are
+    checked; ``search_tables`` validates the contents."""
+    folder = default_dir() if folder is None else folder
+    if not os.path.isdir(folder):
+        return 0
+    have = set(os.listdir(folder))
+    best = 0
+    for n in range(2, MAX_PIECES + 1):
+        if all(slice_name(s) in have for s in slices_for(n) if sum(s) == n):
+            best = n
+        else:
+            break
+    return best
+
+
+@njit(cache=True)
+def _pack_codes(val, dist, out):
+    """val/dist of one slice -> search codes in ``out``; returns the first index whose distance has
+    the wrong parity for its value (wins odd, losses even), else -1."""
+    for i in range(val.shape[0]):
+        v = val[i]
+        if v == DRAW:
+            out[i] = CODE_DRAW
+        elif v == WIN or v == LOSS:
+            d = dist[i]
+            if (d & 1) != (1 if v == WIN else 0):
+                return i
+            out[i] = CODE_BASE + d
+        else:
+            out[i] = CODE_NONE
+    return -1
+
+
+@njit(cache=True)
+def probe_code(b, w, k, t, code, sig_off, binom):
+    """The search code (CODE_NONE, CODE_DRAW or CODE_BASE + distance, a win if the distance is odd)
+    of a position with side ``t`` to move; CODE_NONE when its slice is not in the table (too many
+    pieces) or a side has no piece."""
+    if t == 0:
+        gi = _index(b, w, k, sig_off, binom)
+    else:
+        gi = _index(_rev(w), _rev(b), _rev(k), sig_off, binom)
+    if gi < 0:
+        return 0
+    return np.int64(code[gi])
+
+
+class SearchTables(NamedTuple):
+    pieces: int
+    folder: str
+    code: np.ndarray        # uint8 (uint16 if a distance passes 253), one entry per index
+    sig_off: np.ndarray     # (pieces+1,)*4 slice offsets, -1 = no slice
+    binom: np.ndarray
+
+
+_TABLES: dict = {}
+
+
+def search_tables(pieces: int | None = None, out: str | None = None) -> SearchTables:
+    """The database of at most ``pieces`` pieces in ``out`` (default ``default_dir()``; ``pieces``
+    None: ``complete_pieces``) packed for the search (see the module docstring), loaded once per
+    (folder, pieces) and process. FileNotFoundError when a slice is missing or unreadable."""
+    folder = os.path.abspath(default_dir() if out is None else out)
+    if pieces is None:
+        pieces = complete_pieces(folder)
+        if pieces < 2:
+            raise FileNotFoundError(f"checkers egdb: no database in {folder} (run 'tdplay egdb checkers build "
+                                    f"--pieces 5{'' if out is None else ' --out ' + out}')")
+    key = (folder, int(pieces))
+    t = _TABLES.get(key)
+    if t is not None:
+        return t
+    slices, sig_off, total = _layout(int(pieces))
+    code = np.zeros(total, np.uint8)
+    for s, off, size in slices:          # slice by slice: never the whole val + dist in memory
+        x = _load_slice(folder, s, size)
+        if x is None:
+            raise FileNotFoundError(f"checkers egdb: slice {slice_name(s)} of the {pieces}-piece database is "
+                                    f"missing from {folder} or unreadable")
+        if code.dtype == np.uint8 and int(x[1].max(initial=0)) > 255 - CODE_BASE:
+            code = code.astype(np.uint16)
+        bad = _pack_codes(x[0], x[1], code[off:off + size])
+        if bad >= 0:
+            raise ValueError(f"checkers egdb: index {off + bad} in {folder}: the distance's parity does not "
+                             "match its value")
+    t = SearchTables(int(pieces), folder, code, sig_off, _BINOM)
+    _TABLES[key] = t
+    return t
+
+
+def tables_of(db: CheckersEGDB) -> SearchTables:
+    """An in-memory database (``build(..., out="")``) packed for the search (not cached)."""
+    wide = int(db.dist.max(initial=0)) > 255 - CODE_BASE
+    code = np.zeros(db.positions, np.uint16 if wide else np.uint8)
+    if _pack_codes(db.val, db.dist, code) >= 0:
+        raise ValueError("checkers egdb: a distance's parity does not match its value")
+    return SearchTables(db.pieces, db.folder or "", code, db.sig_off, _BINOM)

@@ -12,6 +12,10 @@
   irreversible move (in the search path or the game history) scores 0.
 - Limits: depth, nodes and time (checked every 2048 nodes); the result of the last completed
   iteration is returned (the first iteration always completes).
+- Endgame databases (``games.checkers.egdb``, optional): a node below the root with at most the
+  database's pieces is not searched, it takes its exact value, a win ``MATE - (ply + distance to
+  mate)`` (so the shortest win is preferred), a loss the negation, a draw 0; a root in the database
+  is played from it alone (``search_kernel_egdb``). Without one the search is unchanged.
 
 Values are integers from the side to move's view: ``evaluate_material`` units (a man = 100), or
 ``round(1000 * net)`` for the MLP; a win in ``p`` plies is ``MATE - p``.
@@ -31,6 +35,7 @@ from numba import njit, objmode
 from engine.game import caused_by_interrupt
 from engine.search import Limits, SearchResult
 from games.checkers import kernels as bb
+from games.checkers.egdb import CODE_BASE, CODE_DRAW, probe_code
 from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
 
 MATE = 30000
@@ -197,9 +202,42 @@ def _move_key(ob, obb, ow, oww, t):
 def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                   eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                   history, pv_out):
+    """Iterative-deepening alpha-beta without an endgame database (``search_kernel_egdb`` with
+    none); returns (root move index, value, nodes, depth completed, pv length)."""
+    return search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
+                              eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
+                              history, pv_out, 0, None, np.full((1, 1, 1, 1), -1, np.int64),
+                              np.zeros((1, 1), np.int64))
+
+
+@njit(cache=True)
+def _egdb_score(c, ply):
+    """A database code (``egdb.probe_code``, not CODE_NONE) as a search score at ``ply``: a win in d
+    plies ``MATE - (ply + d)``, a loss ``-(MATE - (ply + d))``, a draw 0."""
+    if c == CODE_DRAW:
+        return np.int64(0)
+    d = np.int64(c) - CODE_BASE
+    if d & 1:
+        return MATE - (ply + d)
+    return -(MATE - (ply + d))
+
+
+@njit(cache=True)
+def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
+                       eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
+                       history, pv_out, egdb_n, egdb_code, egdb_sig, binom):
     """Iterative-deepening alpha-beta; returns (root move index, value, nodes, depth completed,
     pv length). The root move index is in ``gen_moves(..., unique=True)`` order; ``pv_out`` gets
-    the pv's afterstates as rows (b, w, k)."""
+    the pv's afterstates as rows (b, w, k).
+
+    ``egdb_code`` None: no database (numba prunes the probes from that compilation, so the search
+    is the one without them). With an endgame database (``egdb_n`` pieces; ``egdb_code``/
+    ``egdb_sig``/``binom`` from ``egdb.search_tables``) every node below the root with at most ``egdb_n`` pieces takes its exact
+    value (``_egdb_score``) instead of being searched, except that a position at the draw clock's
+    limit is a draw unless it has no move; a root of at most ``egdb_n`` pieces is answered from
+    the database alone: a win plays to the successor lost soonest, a loss to the one won latest, a
+    draw to the first drawing one (gen order), with nodes = the root's move count and depth 0 (a
+    search always completes depth 1)."""
     quiet_limit = 80 if rules_wcdf else 40
     tt_mask = tt_key.shape[0] - 1
     H = root_hist.shape[0]
@@ -241,6 +279,31 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
     root_count = gen_moves(b, w, k, t, MB[0], MW[0], MK[0], dummy_paths, dummy_len, 0, False, True)
     if root_count == 0:
         return -1, -(MATE), 1, 0, 0
+    if egdb_code is not None:
+        if popcount(b | w) <= egdb_n:
+            rc = probe_code(b, w, k, t, egdb_code, egdb_sig, binom)
+            if rc != 0:
+                pick = -1
+                pick_v = -INF
+                for i in range(root_count):
+                    nb = MB[0, i]
+                    nw = MW[0, i]
+                    if (nw if t == 0 else nb) == 0:
+                        v = MATE - 1                 # the opponent has no piece left
+                    else:
+                        cc = probe_code(nb, nw, MK[0, i], 1 - t, egdb_code, egdb_sig, binom)
+                        if cc == 0:
+                            pick = -2                # a successor missing from the table: search instead
+                            break
+                        v = -_egdb_score(cc, 1)
+                    if v > pick_v:
+                        pick_v = v
+                        pick = i
+                if pick >= 0:
+                    pv_out[0, 0] = MB[0, pick]
+                    pv_out[0, 1] = MW[0, pick]
+                    pv_out[0, 2] = MK[0, pick]
+                    return pick, pick_v, root_count, 0, 1
 
     for depth in range(1, max_depth + 1):
         # ---- one iteration --------------------------------------------------------------
@@ -296,6 +359,16 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
                             ret = 0
                             mode = 2
                             continue
+                    if egdb_code is not None:
+                        if popcount(cb | cw) <= egdb_n:
+                            c = probe_code(cb, cw, ck, ct, egdb_code, egdb_sig, binom)
+                            if c != 0:
+                                if rules_wcdf and cq >= quiet_limit and c != CODE_BASE:
+                                    ret = 0                  # the 40-move rule, unless it has no move
+                                else:
+                                    ret = _egdb_score(c, ply)
+                                mode = 2
+                                continue
                 slot = h & tt_mask
                 tt_idx = -1
                 if tt_key[slot] == h:
@@ -536,14 +609,21 @@ class CheckersAlphaBeta:
     ``result.value`` is the kernel's integer score from the side to move's view (material units or
     1000 x net; ``MATE - p`` = a win in ``p`` plies), ``result.scores`` the chosen move alone,
     ``result.depth`` the last completed iteration, ``result.info["seconds"]`` the time it took.
-    ``result.move`` is None at a position without a legal move."""
+    ``result.move`` is None at a position without a legal move.
+
+    ``egdb``: an endgame database packed for the search (``egdb.search_tables``/``tables_of``), or
+    None (the default: no database, the search as it was). With one, positions of at most
+    ``egdb.pieces`` pieces take their database value (see ``search_kernel_egdb``); a root in the
+    database is played from it without a search (``result.depth`` 0, ``info["egdb"]`` True)."""
 
     def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
-                 game=None):
+                 game=None, egdb=None):
         if game is None:
             from games.checkers.game import Checkers
             game = Checkers()
         self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
+        self.egdb = egdb
+        self._no_db = (None, np.full((1, 1, 1, 1), -1, np.int64), np.zeros((1, 1), np.int64))
         self.reset()
 
     def reset(self) -> None:
@@ -576,11 +656,17 @@ class CheckersAlphaBeta:
         pv = np.zeros((MAXPLY + 2, 3), np.int64)
         self.killers[:] = 0
         t0 = time.perf_counter()
+        db = self.egdb
+        if db is None:
+            db_n, (code, sig, binom) = 0, self._no_db
+        else:
+            db_n, code, sig, binom = db.pieces, db.code, db.sig_off, db.binom
         try:
-            idx, val, n, dd, pvl = search_kernel(
+            idx, val, n, dd, pvl = search_kernel_egdb(
                 s.b, s.w, s.k, s.turn, s.quiet, hist, game.rules == "wcdf", max_depth,
                 int(nodes or 0), float(time_limit or 0.0), mode, params, sizes, self.tt_key, self.tt_val,
-                self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv)
+                self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv,
+                db_n, code, sig, binom)
         except SystemError as e:
             # Ctrl-C (or a kill turned into KeyboardInterrupt) inside the kernel's clock, which runs in
             # objmode, comes out as a SystemError caused by the interrupt: give the interrupt back
@@ -588,6 +674,8 @@ class CheckersAlphaBeta:
                 raise KeyboardInterrupt from None
             raise
         info = {"seconds": time.perf_counter() - t0}
+        if db_n and idx >= 0 and dd == 0:
+            info["egdb"] = True           # played from the database, no search
         if idx < 0 or game.outcome(s) is not None:
             return SearchResult(None, int(val), int(n), [], [], int(dd), info)
         pv_moves = []

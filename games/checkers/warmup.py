@@ -25,8 +25,11 @@ def warmup(game) -> None:
         perft(s.b, s.w, s.k, s.turn, 2, unique)
     net = Net.random((4,))
     net.evaluate(game.encoder().encode(states[:2]))
+    from games.checkers import egdb
+    tiny = egdb.tables_of(egdb.build(2, out=""))                     # the search with a database
     for evaluation in (None, net):                                   # material and td evaluations
         CheckersAlphaBeta(evaluation, Limits(depth=2), tt_bits=8, game=game).search(s)
         CheckersAlphaBeta(evaluation, Limits(depth=None, time=0.01), tt_bits=8, game=game).search(s)
+        CheckersAlphaBeta(evaluation, Limits(depth=2), tt_bits=8, game=game, egdb=tiny).search(s)
     NetSearch(game, net, depth=2).analyse(s, top=1)                  # play's hint
     CheckersTDLearner(game, hidden=4, depth=1, tt_bits=8, max_plies=40).play_episodes(1, 0)
