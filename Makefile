@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 # The numba cache folder (.numba_cache/<hash of the sources>) is chosen by the package itself
 # (engine/kernel_cache.py), the same for make, the tdplay command and the tests.
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow bench egdb clean
 
 $(BIN)/tdplay: pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -31,6 +31,11 @@ test-slow: setup
 
 bench: setup
 	$(BIN)/tdplay bench all
+
+# the checkers endgame databases of up to 5 pieces (about 3.5 minutes, 60 MB in ~/.cache/tdplay/egdb/checkers;
+# resumable); the alpha-beta agents probe them once built
+egdb: setup
+	$(BIN)/tdplay egdb checkers build --pieces 5
 
 clean:
 	rm -rf $(VENV) .numba_cache build *.egg-info
