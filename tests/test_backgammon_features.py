@@ -165,6 +165,56 @@ def test_shots_constructed_cases():
     assert Tesauro211().encode([race])[0, 202:205].tolist() == [0, 0, 0]
 
 
+
+def _bar_heavy(rng, rows_list):
+    """The positions with some of each side's checkers sent to its bar (up to 4), still legal: the
+    cases of entering before hitting."""
+    out = []
+    for r in rows_list:
+        r = r.copy()
+        for p in range(2):
+            for _ in range(int(rng.integers(0, 5))):
+                pts = np.flatnonzero(r[p, :24])
+                if len(pts):
+                    i = int(rng.choice(pts))
+                    r[p, i] -= 1
+                    r[p, 24] += 1
+        out.append(r)
+    return out
+
+
+def test_fast_shots_and_features_equal_plain_kernels():
+    """The bitmask ``shots_against`` and the one-pass ``features_v3`` give exactly the values of the
+    roll-by-roll ``shots_against_search`` and of ``features_v3_parts`` (each feature's own kernel)
+    on many positions: game states, random boards, blocking ones, and all of them again with
+    checkers on both bars."""
+    rng = np.random.default_rng(11)
+    rows = [_rows(s).copy() for s in _states(rng, 12, 1500, 1500)]
+    rows += _bar_heavy(rng, rows)
+    work = np.empty(50, np.int8)
+    f, g = np.zeros(K.N_FEATURES_V3), np.zeros(K.N_FEATURES_V3)
+    bar_hits = 0
+    for r in rows:
+        for victim in range(2):
+            v, h = r[victim], r[1 - victim]
+            n = K.shots_against(v, h, work)
+            assert n == K.shots_against_search(v, h, work) == K.shots_against(v, h), r.tolist()
+            bar_hits += h[24] > 0 and n > 0
+        K.features_v3(r[0], r[1], f)
+        K.features_v3_parts(r[0], r[1], g)
+        np.testing.assert_array_equal(f, g, err_msg=str(r.tolist()))
+    assert bar_hits > 300                 # the entering cases are well covered
+
+
+@pytest.mark.slow
+def test_fast_shots_equal_slow_reference_bar_heavy():
+    rng = np.random.default_rng(12)
+    states = _states(rng, 4, 300, 300)
+    for r in _bar_heavy(rng, [_rows(s).copy() for s in states]):
+        s = G.state_from_rows(r, 0, (2, 1))
+        np.testing.assert_allclose(Tesauro211().encode([s])[0, 200:], _slow_features(r), atol=1e-6,
+                                   err_msg=str(r.tolist()))
+
 def test_learner_trains_saves_and_plays(tmp_path):
     from engine.registry import load_agent
     from engine.value import load_model

@@ -732,11 +732,10 @@ def _sure_nondoubles(h, v):
 
 
 @njit(cache=True)
-def shots_against(v, h, work):
-    """The number of the 36 rolls with which the hitter ``h`` (own numbering) can hit at least one
-    blot (a single checker on a point) of the victim ``v`` on its next roll, direct or combination
-    shots, from the bar first: a roll counts when some legal play of it (``gen_moves``' rules)
-    hits. ``work`` is int8 scratch of 50."""
+def shots_against_search(v, h, work):
+    """``shots_against`` by the roll-by-roll search (``_shot_candidates``, ``_sure_nondoubles``,
+    ``_sure_hit``, then ``_roll_hits`` / ``_double_hits``): the slower, plainer statement of the same
+    count, kept as the reference ``shots_against`` is tested against. ``work`` is int8 scratch of 50."""
     mask = _shot_candidates(h, v)
     if mask == 0:
         return 0
@@ -781,21 +780,293 @@ def shots_against(v, h, work):
     return n
 
 
+_LOW24 = (1 << 24) - 1
+
+
+@njit(cache=True, inline="always")
+def _two_bits(m):
+    """Whether the bitmask m has at least two bits set."""
+    return (m & (m - np.int64(1))) != 0
+
+
+@njit(cache=True, inline="always")
+def _others_play(src, p, m2):
+    """Whether, for some hitter source s in ``src``, another checker can make the step whose legal
+    sources (in the position before) are ``p``: a source other than s, or s itself holding 2+
+    checkers (``m2``)."""
+    if p == 0 or src == 0:
+        return False
+    return _two_bits(p) or (src & ~p) != 0 or (src & p & m2) != 0
+
+
+@njit(cache=True, inline="always")
+def _nondouble_hits(h, v, occ, m2, opn, blt, hi, a, b):
+    """Whether some legal play of the non-double (a, b) by h, no checker on its bar, hits a blot of v
+    (bitmasks over the hitter's indices 0..23: ``occ`` its points, ``m2`` those with 2+ checkers,
+    ``opn`` the points v does not block, ``blt`` v's blots; ``hi`` the highest occupied index).
+    A combination shot plays both dice, so it is legal; a direct shot with one die is when the other
+    die can still be played by a checker that could play it before (moving a checker down never
+    makes another's step illegal: blocks are the victim's and do not change, the count outside home
+    only falls). Otherwise (the other die only playable by the hitter bearing off, or by a bear-off
+    the move enables, or not at all) the exact ``_roll_hits`` decides."""
+    if (occ & ((opn << a) | (opn << b)) & (blt << (a + b))) != 0:
+        return True
+    sa = occ & (blt << a)
+    sb = occ & (blt << b)
+    if sa == 0 and sb == 0:
+        return False
+    pa = occ & (opn << a)
+    pb = occ & (opn << b)
+    if (occ >> 6) == 0:       # all home: bear-offs, the exact die or a larger one from the highest point
+        if (occ >> (a - 1)) & 1:
+            pa |= np.int64(1) << np.int64(a - 1)
+        elif hi < a - 1:
+            pa |= np.int64(1) << np.int64(hi)
+        if (occ >> (b - 1)) & 1:
+            pb |= np.int64(1) << np.int64(b - 1)
+        elif hi < b - 1:
+            pb |= np.int64(1) << np.int64(hi)
+    if _others_play(sa, pb, m2) or _others_play(sb, pa, m2):
+        return True
+    return _roll_hits(h.copy(), v, a, b)
+
+
+@njit(cache=True, inline="always")
+def _bar1_hits(occ, opn, blt, a, b):
+    """Whether some legal play of the non-double (a, b) hits, by a hitter with exactly one checker on
+    its bar (``occ`` its board points, ``opn`` / ``blt`` as in ``_nondouble_hits``). The first die
+    played must enter (index 24 - x); the second is then playable by the entered checker (its
+    landing is on the board) or another one (no bear-off: the entered checker is not home). With
+    both dice playable in some order, a play hits iff its entry or its second step lands on a blot;
+    else the one die played is the higher if it can enter, and hits iff it enters on a blot."""
+    any2 = False
+    ea = False
+    eb = False
+    for order in range(2):
+        x = a if order == 0 else b
+        y = b if order == 0 else a
+        e = 24 - x
+        if ((opn >> e) & 1) == 0:
+            continue
+        if order == 0:
+            ea = True
+        else:
+            eb = True
+        q = ((opn >> (e - y)) & 1) != 0 or (occ & (opn << y)) != 0
+        if not q:
+            continue
+        any2 = True
+        if ((blt >> e) & 1) != 0 or ((blt >> (e - y)) & 1) != 0 or (occ & (blt << y)) != 0:
+            return True
+    if any2:
+        return False
+    if ea:
+        return ((blt >> (24 - a)) & 1) != 0
+    if eb:
+        return ((blt >> (24 - b)) & 1) != 0
+    return False
+
+
+@njit(cache=True, inline="always")
+def _bits_upto(m, cap):
+    """The number of bits set in m, counted up to ``cap``."""
+    n = 0
+    while m != 0 and n < cap:
+        m &= m - np.int64(1)
+        n += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def _double_walks(occ, m2, opn, blt, d, nd):
+    """(sure, any) for the double d with ``nd`` free steps (no checker on the bar; ``occ``, ``m2``,
+    ``opn``, ``blt`` as in ``_nondouble_hits``). ``any``: some checker meets a blot within nd steps
+    over open points (without it no play hits). ``sure``: besides, the checkers can make at least nd
+    steps on the board in all (each along its own open points, counted as a lower bound: one or two
+    checkers a point), so the hitter's walk and nd minus its length others' (or its own further)
+    steps make a legal play of every step that hits: with no checker on the bar a step on the board
+    needs only its source and an open landing, and blocks never change. No proof (``sure`` False
+    with ``any``) sends the roll to the exact search."""
+    cur = occ
+    anyh = np.int64(0)
+    cnt = 0
+    for i in range(1, nd + 1):
+        sh = np.int64(i * d)
+        cur &= opn << sh
+        if cur == 0:
+            break
+        anyh |= cur & (blt << sh)
+        if cnt < nd:
+            cnt += _bits_upto(cur, nd - cnt)
+        if cnt < nd:
+            cnt += _bits_upto(cur & m2, nd - cnt)
+    return anyh != 0 and cnt >= nd, anyh != 0
+
+
 @njit(cache=True)
-def features_v3(p0, p1, out):
-    """tesauro211_v3's 11 features of (p0, p1) into out[0:11], player 0's then player 1's:
-    [0] / [1] pip count / 167, [2] contact (``in_contact``), [3] / [4] shots against the side
-    (``shots_against``) / 36, [5] / [6] longest prime / 6, [7] / [8] made home points / 6,
-    [9] / [10] back checkers (opponent's home board and bar) / 5, at most 1."""
+def _double_search(h, v, d, k):
+    """The exact decision of the double d for ``shots_against``'s rare undecided cases: h with k
+    (0..3) checkers on its bar whose entry point is open and holds no blot; the k entries are forced,
+    then 4 - k free steps (``_sure_hit``, then ``_double_hits``)."""
+    ent = h.copy()
+    if k > 0:
+        ent[24] = 0
+        ent[24 - d] += k
+    w = np.empty(25, np.int8)
+    if _sure_hit(ent, v, d, d, w, 4 - k):
+        return True
+    return _double_hits(ent, v, d, 4 - k)
+
+
+@njit(cache=True, inline="always")
+def _step_sources(occ, opn, hi, d):
+    """The hitter's sources with a legal step of d when none of its checkers is on the bar (masks as
+    in ``_nondouble_hits``): a landing on an open point, or, all checkers home, a bear-off with
+    the exact die or a larger one from the highest point."""
+    p = occ & (opn << np.int64(d))
+    if (occ >> 6) == 0:
+        if (occ >> np.int64(d - 1)) & 1:
+            p |= np.int64(1) << np.int64(d - 1)
+        elif hi < d - 1:
+            p |= np.int64(1) << np.int64(hi)
+    return p
+
+
+@njit(cache=True, inline="always")
+def _shots_of_masks(v, h, k, occ, m2, opn, blt, dist, hi):
+    """``shots_against`` from the masks over the hitter's indices 0..23 (``occ`` its points, ``m2``
+    those with 2+ checkers, ``opn`` the points the victim does not block, ``blt`` the victim's
+    blots), ``k`` the hitter's checkers on the bar, ``hi`` its highest point index (-1: none) and
+    ``dist``: bit dl set where some checker of the hitter, the bar (index 24) included, lies dl pips
+    behind a blot. A roll is looked at only if one of its dice, their sum or a double's multiple
+    is such a distance; rows v and h are read by the rare exact searches only."""
+    if dist == 0:
+        return 0
+    n = 0
+    if k == 0:
+        c1 = occ & (opn << 1)
+        c2 = occ & (opn << 2)
+        c3 = occ & (opn << 3)
+        c4 = occ & (opn << 4)
+        c5 = occ & (opn << 5)
+        c6 = occ & (opn << 6)
+        cs = (c1, c2, c3, c4, c5, c6)         # sources with a step of d onto the board, d = 1..6
+        ss = (occ & (blt << 1), occ & (blt << 2), occ & (blt << 3), occ & (blt << 4),
+              occ & (blt << 5), occ & (blt << 6))   # sources of a direct shot of d
+        if (occ >> 6) == 0:
+            ps = (_step_sources(occ, opn, hi, 1), _step_sources(occ, opn, hi, 2),
+                  _step_sources(occ, opn, hi, 3), _step_sources(occ, opn, hi, 4),
+                  _step_sources(occ, opn, hi, 5), _step_sources(occ, opn, hi, 6))
+        else:
+            ps = cs
+        for a in range(1, 7):
+            ca = cs[a - 1]
+            sa = ss[a - 1]
+            pa = ps[a - 1]
+            da = (dist >> a) & 1
+            for b in range(1, a):
+                if ((da | (dist >> b) | (dist >> (a + b))) & 1) == 0:
+                    continue
+                # _nondouble_hits, with the dice's masks computed once
+                if ((ca | cs[b - 1]) & (blt << (a + b))) != 0:
+                    n += 2
+                    continue
+                sb = ss[b - 1]
+                if sa == 0 and sb == 0:
+                    continue
+                if _others_play(sa, ps[b - 1], m2) or _others_play(sb, pa, m2) or _roll_hits(h.copy(), v, a, b):
+                    n += 2
+            if ((da | (dist >> (2 * a)) | (dist >> (3 * a)) | (dist >> (4 * a))) & 1) == 0:
+                continue
+            sure, anyh = _double_walks(occ, m2, opn, blt, a, 4)
+            if sure or (anyh and _double_search(h, v, a, 0)):
+                n += 1
+        return n
+    for a in range(1, 7):
+        da = (dist >> a) & 1
+        for b in range(1, a):
+            if ((da | (dist >> b) | (dist >> (a + b))) & 1) == 0:
+                continue
+            if k == 1:
+                hit = _bar1_hits(occ, opn, blt, a, b)
+            else:                 # both dice can only enter: a hit iff an entry point holds a blot
+                hit = ((blt >> (24 - a)) & 1) != 0 or ((blt >> (24 - b)) & 1) != 0
+            if hit:
+                n += 2
+        if ((da | (dist >> (2 * a)) | (dist >> (3 * a)) | (dist >> (4 * a))) & 1) == 0:
+            continue
+        e = 24 - a                # the double a-a; e its entry point
+        if ((opn >> e) & 1) == 0:
+            hit = False           # nothing can be played
+        elif k >= 4 or ((blt >> e) & 1) != 0:
+            hit = ((blt >> e) & 1) != 0   # entering hits, in every play
+        else:                     # the k entries are forced; then 4 - k free steps
+            eb = np.int64(1) << np.int64(e)
+            e2 = eb if h[e] + k >= 2 else np.int64(0)
+            sure, anyh = _double_walks(occ | eb, m2 | e2, opn, blt, a, 4 - k)
+            hit = sure or (anyh and _double_search(h, v, a, k))
+        if hit:
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def shots_against(v, h, work=None):
+    """The number of the 36 rolls with which the hitter ``h`` (own numbering) can hit at least one
+    blot (a single checker on a point) of the victim ``v`` on its next roll, direct or combination
+    shots, from the bar first: a roll counts when some legal play of it (``gen_moves``' rules)
+    hits. (``work`` is not needed: the rare exact searches take their own scratch.)
+
+    Bitmasks of the hitter's points, the open points and the blots decide nearly every roll in a few
+    operations (``_shots_of_masks``: ``_nondouble_hits``' rules, ``_bar1_hits``, ``_double_walks``)
+    after a filter on the distances from the hitter's checkers to the blots; the rare rest goes to
+    the exact searches that ``shots_against_search`` makes for every roll (``_roll_hits``,
+    ``_sure_hit``, ``_double_hits``)."""
+    k = h[24]
+    occ = np.int64(k > 0) << np.int64(24)   # the bar, for the distances
+    m2 = np.int64(0)
+    blk = np.int64(0)
+    blt = np.int64(0)
+    dist = np.int64(0)
+    hi = -1
+    for t in range(23, -1, -1):   # without branches: these masks are on every encoding's path
+        c = h[t]
+        x = v[23 - t]
+        sh = np.int64(t)
+        occ |= np.int64(c > 0) << sh
+        hi = max(hi, (t + 1) * np.int64(c > 0) - 1)
+        m2 |= np.int64(c > 1) << sh
+        blk |= np.int64(x > 1) << sh
+        bl = np.int64(x == 1)
+        blt |= bl << sh
+        dist |= (occ >> sh) & -bl
+    return _shots_of_masks(v, h, k, occ & _LOW24, m2, ~blk & _LOW24, blt, dist, hi)
+
+
+@njit(cache=True, inline="always")
+def _run_length(m):
+    """The longest run of consecutive set bits in m, at most 6."""
+    n = 0
+    while m != 0 and n < 6:
+        m &= m >> np.int64(1)
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def features_v3_parts(p0, p1, out):
+    """``features_v3`` feature by feature (``pip_of``, ``in_contact``, ``shots_against_search``,
+    ``longest_prime``, ``home_points``, ``back_checkers``): the plain statement the one-pass
+    ``features_v3`` is tested against."""
     out[0] = pip_of(p0) / 167.0
     out[1] = pip_of(p1) / 167.0
     c = in_contact(p0, p1)
     out[2] = 1.0 if c else 0.0
     if c:
         work = np.empty(50, np.int8)
-        out[3] = shots_against(p0, p1, work) / 36.0
-        out[4] = shots_against(p1, p0, work) / 36.0
-    else:                      # no contact: nobody can reach the other's checkers
+        out[3] = shots_against_search(p0, p1, work) / 36.0
+        out[4] = shots_against_search(p1, p0, work) / 36.0
+    else:
         out[3] = 0.0
         out[4] = 0.0
     out[5] = longest_prime(p0) / 6.0
@@ -804,6 +1075,90 @@ def features_v3(p0, p1, out):
     out[8] = home_points(p1) / 6.0
     out[9] = min(back_checkers(p0), 5) / 5.0
     out[10] = min(back_checkers(p1), 5) / 5.0
+
+
+@njit(cache=True)
+def features_v3(p0, p1, out):
+    """tesauro211_v3's 11 features of (p0, p1) into out[0:11], player 0's then player 1's:
+    [0] / [1] pip count / 167, [2] contact (``in_contact``), [3] / [4] shots against the side
+    (``shots_against``) / 36, [5] / [6] longest prime / 6, [7] / [8] made home points / 6,
+    [9] / [10] back checkers (opponent's home board and bar) / 5, at most 1.
+
+    One pass over the 24 points gathers every count and both sides' shot masks (each side's in its
+    own numbering: player 0's index t is player 1's 23 - t); ``features_v3_parts`` computes the
+    same values one feature at a time."""
+    k0 = p0[24]
+    k1 = p1[24]
+    pip0 = np.int64(25) * k0
+    pip1 = np.int64(25) * k1
+    back0 = np.int64(k0)
+    back1 = np.int64(k1)
+    occ0 = np.int64(k0 > 0) << np.int64(24)   # hitter p0's masks, p0's numbering (bar for distances)
+    occ1 = np.int64(0)                         # hitter p1's, p1's numbering (its bar added after)
+    m20 = np.int64(0)
+    m21 = np.int64(0)
+    blk0 = np.int64(0)
+    blk1 = np.int64(0)
+    blt0 = np.int64(0)        # player 1's blots in player 0's numbering: the blots p0 hits
+    blt1 = np.int64(0)        # player 0's blots in player 1's numbering
+    rb0 = np.int64(0)         # player 0's blots in player 0's numbering, for p1's distances
+    dist0 = np.int64(0)
+    dist1 = np.int64(0)
+    hi0 = -1
+    lo1 = 24                  # the lowest p0 index holding a checker of p1
+    for t in range(23, -1, -1):
+        c0 = p0[t]
+        u = 23 - t
+        c1 = p1[u]
+        st = np.int64(t)
+        su = np.int64(u)
+        pip0 += (t + 1) * np.int64(c0)
+        pip1 += (u + 1) * np.int64(c1)
+        if t >= 18:
+            back0 += c0
+        if u >= 18:
+            back1 += c1
+        o0 = np.int64(c0 > 0)
+        o1 = np.int64(c1 > 0)
+        occ0 |= o0 << st
+        occ1 |= o1 << su
+        hi0 = max(hi0, (t + 1) * o0 - 1)
+        lo1 = min(lo1, t + (1 - o1) * 24)
+        d0 = np.int64(c0 > 1)
+        d1 = np.int64(c1 > 1)
+        m20 |= d0 << st
+        m21 |= d1 << su
+        blk0 |= d1 << st                      # p1's points, the blocks p0 meets
+        blk1 |= d0 << su
+        b0 = np.int64(c0 == 1)
+        b1 = np.int64(c1 == 1)
+        blt0 |= b1 << st
+        blt1 |= b0 << su
+        rb0 |= b0 << st
+        dist0 |= (occ0 >> st) & -b1           # p0's checkers behind (above) p1's blot here
+        dist1 |= (rb0 >> st) & -o1            # p0's blots above t: behind, for p1's checker here
+    if k1 > 0:
+        dist1 |= rb0 << np.int64(1)           # from p1's bar (its index 24) to p0's blot at index t': 24 - (23 - t')
+    out[0] = pip0 / 167.0
+    out[1] = pip1 / 167.0
+    r0 = 24 if k0 > 0 else hi0                # rearmost checkers (in_contact)
+    r1 = 24 if k1 > 0 else (23 - lo1 if lo1 < 24 else -1)
+    c = r0 >= 0 and r1 >= 0 and r0 > 23 - r1
+    out[2] = 1.0 if c else 0.0
+    if c:
+        occ0 &= _LOW24
+        hi1 = 23 - lo1 if lo1 < 24 else -1
+        out[3] = _shots_of_masks(p0, p1, k1, occ1, m21, ~blk1 & _LOW24, blt1, dist1, hi1) / 36.0
+        out[4] = _shots_of_masks(p1, p0, k0, occ0, m20, ~blk0 & _LOW24, blt0, dist0, hi0) / 36.0
+    else:                      # no contact: nobody can reach the other's checkers
+        out[3] = 0.0
+        out[4] = 0.0
+    out[5] = _run_length(m20 & _LOW24) / 6.0
+    out[6] = _run_length(m21 & _LOW24) / 6.0
+    out[7] = _bits_upto(m20 & 63, 6) / 6.0
+    out[8] = _bits_upto(m21 & 63, 6) / 6.0
+    out[9] = min(back0, 5) / 5.0
+    out[10] = min(back1, 5) / 5.0
 
 
 @njit(cache=True)

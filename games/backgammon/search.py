@@ -158,8 +158,9 @@ def _pre_full(W1T, b1, p0, p1, to_move, acc, feat):
 def _pre_delta(W1T, base, b0, b1r, p0, p1, acc, bfeat, feat):
     """Pre-activations of (p0, p1) from those (``base``) of (b0, b1r) with the same side to move:
     only the inputs of points whose counts differ are touched. tesauro211_v3's features are global:
-    those of (p0, p1) are computed into ``feat`` and the rows of their change from the base's
-    (``bfeat``, left by ``_pre_full``) added."""
+    those of (p0, p1) are computed into ``feat`` (``K.features_v3``: one pass over the points and
+    the shots' bitmasks, about twice v2's whole encoding) and the rows of their change from the
+    base's (``bfeat``, left by ``_pre_full``) added."""
     for j in range(acc.shape[0]):
         acc[j] = base[j]
     s0 = 0
