@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from typing import Sequence
 
 from engine.game import TdplayError
@@ -45,6 +46,11 @@ def run_native(game_name: str, specs: Sequence[str], games: int | None, out: str
         raise TdplayError("--native plays one agent against OpenSpiel's MCTS: --agents SPEC openspiel:mcts,sims=N")
     sims, uct_c = opponent.sims, opponent.uct_c
     ops = read_openings(openings) if openings else game.default_openings()
+    from engine.adapters.openspiel_agents import NativeBridge, native_bridge
+    if ops and not openings and type(native_bridge(game_name)).native_state is NativeBridge.native_state:
+        print(f"{game_name}: OpenSpiel's game cannot be set up at a position, so the games start from the "
+              "initial position", file=sys.stderr)
+        ops = None
     if out:
         os.makedirs(out, exist_ok=True)
     n = 100 if games is None else games

@@ -237,3 +237,13 @@ def test_native_match_alphabeta_vs_openspiel_mcts_small():
     r = native_match("alphabeta:depth=2", "checkers", games=2, sims=10, seed=1)
     assert r["games"] == 2 and r["wins"] + r["draws"] + r["losses"] == 2
     assert 0.0 <= r["score_ci"][0] <= r["score"] <= r["score_ci"][1] <= 1.0
+
+
+def test_arena_native_checkers_starts_from_the_initial_position(tmp_path, capsys):
+    """OpenSpiel's checkers cannot be set up at an opening: --native says so and plays from the start."""
+    pytest.importorskip("pyspiel")
+    from scripts.cli import main
+    assert main(["arena", "checkers", "--agents", "random", "openspiel:mcts,sims=2", "--native", "--games", "2",
+                 "--seed", "1", "--out", str(tmp_path / "n")]) == 0
+    out, err = capsys.readouterr()
+    assert "start from the initial position" in err and "of 2 from no openings" in out
