@@ -98,6 +98,24 @@ def speed(model: str | None, hidden: int, positions: int, quick: bool) -> None:
         dt = time.perf_counter() - t
         print(f"training {label} H={hidden}: {n / dt:.0f} games/s, "
               f"{st.lengths.sum() / dt / 1e3:.1f} k decisions/s ({st.lengths.mean():.1f} decisions/game, one core)")
+    for enc in ("tesauro200_v2", "tesauro211_v3"):          # the later encoders, from random weights
+        L = BackgammonTDLearner(hidden=hidden, lam=0.0, mirror=True, encoder=enc)
+        L.play_episodes(1, 0)
+        t = time.perf_counter()
+        st = L.play_episodes(n // 2, 1)
+        dt = time.perf_counter() - t
+        print(f"training TD(0) + mirror on {enc} (random weights) H={hidden}: {n // 2 / dt:.0f} games/s "
+              f"({st.lengths.mean():.1f} decisions/game)")
+    for target, kw in (("backup2", {}), ("rollout", dict(trials=36, truncate=6))):   # learning from search
+        L = BackgammonTDLearner(hidden=hidden, start_from=start, lam=0.0, mirror=True, target=target, **kw)
+        L.play_episodes(1, 0)
+        games = max(2, n // (12 if target == "backup2" else 80))
+        t = time.perf_counter()
+        st = L.play_episodes(games, 1)
+        dt = time.perf_counter() - t
+        extra = f" ({kw['trials']} trials x {kw['truncate']} plays)" if kw else ""
+        print(f"training target={target}{extra}: {st.extra['targets_per_s']:.0f} positions/s of targets, "
+              f"{games / dt:.1f} games/s in all ({st.extra['positions'] / games:.0f} positions/game)")
     bench_search(model, hidden, 10 if quick else positions, quick)
 
 
