@@ -16,6 +16,8 @@ import sys
 import time
 from typing import Callable
 
+import numpy as np
+
 from engine.commands import Services
 from engine.game import TdplayError
 from engine.inputs import COUNT, SEED, Parser, out_dir, out_file
@@ -164,4 +166,100 @@ def cmd_bearoff(argv: list[str]) -> int:
         return 2
 
 
-COMMANDS: dict[str, Callable[..., int]] = {"moves": cmd_moves, "bench": cmd_bench, "bearoff": cmd_bearoff}
+def _rollout_blocks(W, boards, movers, trials: int, truncate: int, seed: int) -> np.ndarray:
+    """Rollout heads of each afterstate, one row per block of 36 trials (the 36 first rolls each
+    once): (blocks, n, 5). Blocks are independent, so their spread gives the interval."""
+    from games.backgammon.search import rollout_targets
+    blocks = max(1, -(-trials // 36))
+    out = np.empty((blocks, len(boards), 5))
+    for b in range(blocks):
+        seeds = (seed * 1_000_003 + b * 7919 + np.arange(len(boards))) % (2 ** 31)
+        out[b] = rollout_targets(W, boards, movers, seeds, 36, truncate)
+    return out
+
+
+def cmd_rollout(argv: list[str]) -> int:
+    ap = Parser(
+        prog="tdplay rollout backgammon",
+        description="Monte Carlo rollouts (cubeless) with the net's greedy 1-ply play: of a position with the\n"
+                    "player to roll, or of each of the best plays for given dice. Trials come in blocks of 36\n"
+                    "that start with each of the 36 rolls once (variance reduction); the 95% interval is over\n"
+                    "blocks. --truncate K stops each trial after K plays and lets the net value the position.",
+        epilog="examples:\n  tdplay rollout backgammon --position 4HPwATDgc/ABMA --dice 31 --trials 1296\n"
+               "  tdplay rollout backgammon --position 4HPwATDgc/ABMA:-:1 --trials 360 --truncate 10",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--position", default="4HPwATDgc/ABMA",
+                    help="position text: gnubg ID[:DICE][:PLAYER] (default: the opening position)")
+    ap.add_argument("--dice", help="the roll, e.g. 31: roll out the best plays for it")
+    ap.add_argument("--trials", type=COUNT, default=1296, help="trials per position, in blocks of 36 (default 1296)")
+    ap.add_argument("--truncate", type=int, default=0, help="plays per trial before the net values it (0: to the end)")
+    ap.add_argument("--plays", type=COUNT, default=5, help="with --dice: how many of the best 1-ply plays to roll out")
+    ap.add_argument("--model", default="models/backgammon/model.pt", help="the net that plays and values")
+    ap.add_argument("--seed", type=SEED, default=0)
+    try:
+        args = ap.parse_args(_strip(argv))
+        if args.truncate < 0:
+            raise TdplayError(f"--truncate must be at least 0, got {args.truncate}")
+        from engine.search import Limits
+        from games.backgammon import Backgammon
+        from games.backgammon.encoding import equity
+        from games.backgammon.model import load_model
+        from games.backgammon.search import BackgammonSearch
+
+        g = Backgammon()
+        s = g.from_text(args.position)
+        if args.dice is not None:
+            d = args.dice.strip()
+            if len(d) != 2 or not all(c in "123456" for c in d):
+                raise TdplayError(f"bad dice {args.dice!r}: expected two digits 1-6, e.g. 31")
+            if s.turn < 0:
+                s = g.from_text(g.position_id(s))
+            s = g.state_from_rows(s.rows(), s.turn, (int(d[0]), int(d[1])))
+        if s.turn < 0:
+            raise TdplayError("the opening chance node has no player to roll: give a position with one (ID:-:0)")
+        if g.outcome(s) is not None:
+            raise TdplayError("the game is over in this position")
+        W1, b1, W2, b2, _ = load_model(args.model)
+        W = (W1, b1, W2, b2)
+        truncate = args.truncate or 100_000
+        side = s.turn                                  # the player whose equity is shown
+        if s.dice is None:                             # the player to roll: roll out the position itself
+            labels = [f"player {side} to roll"]
+            boards = np.frombuffer(s.board, np.int8).reshape(1, 2, 25).copy()
+            movers = np.array([1 - side])
+        else:
+            ranked = BackgammonSearch(W, Limits(depth=1), game=g).search(s).scores[:args.plays]
+            labels = [g.format_move(s, m) for m, _ in ranked]
+            boards = np.stack([np.frombuffer(m.board, np.int8).reshape(2, 25) for m, _ in ranked])
+            movers = np.full(len(ranked), side)
+        t0 = time.perf_counter()
+        heads = _rollout_blocks(W, boards, movers, args.trials, truncate, args.seed)   # (blocks, n, 5)
+        dt = time.perf_counter() - t0
+        sign = 1.0 if side == 0 else -1.0
+        eq = sign * equity(heads)                                    # (blocks, n), the side's view
+        blocks = eq.shape[0]
+        mean = eq.mean(axis=0)
+        half = 1.96 * eq.std(axis=0, ddof=1) / np.sqrt(blocks) if blocks > 1 else np.full(len(mean), np.nan)
+        h = heads.mean(axis=0)
+        win = h[:, 0] if side == 0 else 1 - h[:, 0]
+        wg = h[:, 1] if side == 0 else h[:, 3]
+        lg = h[:, 3] if side == 0 else h[:, 1]
+        depth = "to the end" if not args.truncate else f"{args.truncate} plays, then the net"
+        print(f"rollout of {g.to_text(s)} for player {side}: {blocks * 36} trials each ({blocks} block"
+              f"{'s' if blocks > 1 else ''} of 36), "
+              f"{depth}; {args.model}")
+        w = max(len(x) for x in labels)
+        print(f"  {'':<{w}}  equity   95% interval   win    win gammon  lose gammon")
+        for i in np.argsort(-mean, kind="stable"):
+            ci = f"± {half[i]:.3f}" if blocks > 1 else "(one block)"
+            print(f"  {labels[i]:<{w}}  {mean[i]:+.3f}  {ci:<13}  {100 * win[i]:5.1f}%  {100 * wg[i]:5.1f}%      "
+                  f"{100 * lg[i]:5.1f}%")
+        print(f"  {blocks * 36 * len(labels) / dt:,.0f} trials/s")
+        return 0
+    except TdplayError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+COMMANDS: dict[str, Callable[..., int]] = {"moves": cmd_moves, "bench": cmd_bench, "bearoff": cmd_bearoff,
+                                           "rollout": cmd_rollout}

@@ -1,0 +1,41 @@
+"""tdplay rollout backgammon: rollouts in blocks of 36 trials, the interval over blocks, checked against
+the exact bearoff database on a bear-off position, and the command's output and refusals."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from backgammon_helpers import G  # noqa: E402
+
+from games.backgammon.commands import _rollout_blocks, cmd_rollout  # noqa: E402
+from games.backgammon.learner import BackgammonTDLearner  # noqa: E402
+
+
+def test_bearoff_rollout_interval_holds_the_exact_value():
+    """One checker each on the 6-point, player 0 to roll: P(player 0 wins) = 0.8125 exactly (bearoff
+    database); 50 blocks of 36 trials played to the end cover it with their 95% interval."""
+    from games.backgammon.bearoff import p_win_race
+    L = BackgammonTDLearner(hidden=4, init_seed=1)
+    rows = np.zeros((1, 2, 25), np.int8)
+    rows[0, 0, 5] = rows[0, 1, 5] = 1
+    blocks = _rollout_blocks((L.W1, L.b1, L.W2, L.b2), rows, np.array([1]), 50 * 36, 100_000, seed=3)
+    win = blocks[:, 0, 0]
+    exact = p_win_race([0, 0, 0, 0, 0, 1], [0, 0, 0, 0, 0, 1])
+    half = 1.96 * win.std(ddof=1) / np.sqrt(len(win))
+    assert blocks.shape == (50, 1, 5) and abs(win.mean() - exact) < half and exact == 0.8125
+    assert (blocks[:, 0, 1:] == 0).all()          # a bear-off against a side with a checker off: no gammons
+
+
+def test_rollout_command_ranks_plays_and_refuses_bad_input(capsys):
+    assert cmd_rollout(["--position", "4HPwATDgc/ABMA", "--dice", "31", "--trials", "36", "--plays", "2",
+                        "--truncate", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "36 trials each (1 block of 36), 2 plays, then the net" in out and "8/5 6/5" in out
+    assert cmd_rollout(["--dice", "71"]) == 2
+    assert cmd_rollout(["--position", "4HPwATDgc/ABMA:open"]) == 2
+    assert cmd_rollout(["--truncate", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "bad dice" in err and "opening chance node" in err and "--truncate" in err and "Traceback" not in err
