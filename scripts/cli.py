@@ -203,8 +203,11 @@ def cmd_train(argv: list[str]) -> int:
     p.add_argument("game", help="GAME or GAME:key=value,... (the game's parameters, e.g. rules=openspiel)")
     p.add_argument("--games", type=COUNT, help="total games of the run (default: the game's own)")
     p.add_argument("--out", help="run folder (checkpoint, metrics.csv, model, learning_curve.png)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
-    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out from its checkpoint, with the settings it was started with "
+                        "(its config.json: learner, --set values, seed, chunk, periods, games); what is given "
+                        "again must agree with them, except --games (a new total)")
+    p.add_argument("--seed", type=SEED, default=None, help="default 0 (on --resume: the run's)")
     p.add_argument("--chunk", type=COUNT, help="games per learner call")
     p.add_argument("--checkpoint-every", type=COUNT, help="games between checkpoints")
     p.add_argument("--checkpoint-minutes", type=float, default=5.0,
@@ -228,19 +231,40 @@ def cmd_train(argv: list[str]) -> int:
     from training.trainer import SelfPlayTrainer, TrainConfig, chunk_line
     from engine.params import parse_setting
     name, game_params = game_arg(a.game)
-    out_dir(a.out or os.path.join("runs", name))
+    out = a.out or os.path.join("runs", name)
+    out_dir(out)
     game = load_game(name, **game_params)
-    make_learner = _learner_factory(name, a.learner)
+    saved = _saved_run(out) if a.resume else None
+    learner_kind = a.learner
+    if saved is not None and not _given(argv, "--learner"):
+        learner_kind = saved["train"].get("extra", {}).get("learner", "game")
+    make_learner = _learner_factory(name, learner_kind)
     overrides = dict(parse_setting(item, "--set") for item in a.set)
-    learner, defaults = make_learner(game, **overrides)
+    learner = None
+    if saved is not None:          # the run's own settings, for those not given again
+        from engine.params import current_names
+        from training.learner import learner_settings
+        known = {key for key, _, _ in learner_settings(make_learner, game)[0]}
+        theirs = {k: v for k, v in current_names(saved.get("learner", {})).items() if k in known}
+        try:
+            learner, defaults = make_learner(game, **{**theirs, **overrides})
+        except TdplayError:        # a saved value this learner no longer takes: the resume check names it
+            learner = None
+    if learner is None:
+        learner, defaults = make_learner(game, **overrides)
     cfg = TrainConfig(**defaults)
-    cfg.out = a.out or os.path.join("runs", name)
-    cfg.seed = a.seed
+    cfg.out = out
+    cfg.seed = a.seed if a.seed is not None else (saved["train"].get("seed", 0) if saved else 0)
+    if saved is not None:
+        for field_name in ("games", "chunk", "checkpoint_every", "eval_every", "eval_games", "eval_opponent"):
+            if field_name in saved["train"]:
+                setattr(cfg, field_name, saved["train"][field_name])
     for field_name, value in (("games", a.games), ("chunk", a.chunk), ("checkpoint_every", a.checkpoint_every),
                               ("eval_every", a.eval_every), ("eval_games", a.eval_games),
                               ("eval_opponent", a.eval_opponent)):
         if value is not None:
             setattr(cfg, field_name, value)
+    cfg.extra = {**cfg.extra, "learner": learner_kind}
     cfg.checkpoint_minutes = a.checkpoint_minutes
     cfg.tensorboard = not a.no_tensorboard
     cfg.progress = not a.no_progress
@@ -262,6 +286,26 @@ def cmd_train(argv: list[str]) -> int:
     last = f"; last chunk: {chunk_line(summary, game.num_players == 1)}" if summary else " (nothing left to play)"
     print(f"trained {trainer.games_played:,} games; model: {trainer.model_path}{last}")
     return 0
+
+
+def _saved_run(out: str) -> dict | None:
+    """The ``config.json`` of the run in ``out`` (what ``--resume`` continues with), or None."""
+    import json
+    path = os.path.join(out, "config.json")
+    try:
+        with open(path) as f:
+            saved = json.load(f)
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as e:
+        raise CliError(f"{path}: cannot read the run's settings ({e})") from None
+    if not isinstance(saved, dict) or not isinstance(saved.get("train"), dict):
+        raise CliError(f"{path}: not a tdplay run's config.json")
+    return saved
+
+
+def _given(argv: Sequence[str], flag: str) -> bool:
+    return any(x == flag or x.startswith(flag + "=") for x in argv)
 
 
 def _learner_factory(game_name: str, learner: str = "game"):

@@ -334,3 +334,22 @@ def test_replay_of_a_scores_run_says_it_has_no_moves(tmp_path, capsys):
     assert main(["replay", str(path), "0"]) == 2
     err = capsys.readouterr().err
     assert "no game to replay" in err and "Traceback" not in err
+
+
+def test_resume_takes_the_runs_own_settings(tmp_path):
+    """--resume --out DIR continues with the learner, --set values, seed and chunk the run was started
+    with: it ends with the weights of an unbroken run; a setting given again that differs is refused."""
+    import numpy as np
+    from scripts.cli import main
+    common = ["--chunk", "5", "--checkpoint-every", "5", "--eval-every", "0", "--no-progress", "--no-tensorboard"]
+    sets = ["--set", "hidden=4", "--set", "lam=0", "--set", "mirror=true"]
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert main(["train", "backgammon", "--games", "20", "--seed", "7", "--out", str(whole), *common, *sets]) == 0
+    assert main(["train", "backgammon", "--games", "10", "--seed", "7", "--out", str(part), *common, *sets]) == 0
+    assert main(["train", "backgammon", "--resume", "--games", "20", "--out", str(part), "--no-progress",
+                 "--no-tensorboard"]) == 0
+    from games.backgammon.model import load_model
+    a, b = load_model(str(whole / "model.pt")), load_model(str(part / "model.pt"))
+    assert a[4]["meta"]["info"]["games"] == b[4]["meta"]["info"]["games"] == 20
+    assert all(np.array_equal(x, y) for x, y in zip(a[:4], b[:4]))
+    assert main(["train", "backgammon", "--resume", "--out", str(part), "--set", "hidden=5", "--no-progress"]) == 2
