@@ -28,6 +28,20 @@ def _strip(argv: list[str]) -> list[str]:
     return argv[1:] if argv and argv[0] == "backgammon" else argv
 
 
+def position_with_dice(g, text: str, dice: str | None):
+    """The state of position text ``text`` (gnubg ID[:DICE][:PLAYER]), with ``dice`` (e.g. "31")
+    replacing its dice when given; one clear line for bad dice."""
+    s = g.from_text(text)
+    if dice is None:
+        return s
+    d = dice.strip()
+    if len(d) != 2 or not all(c in "123456" for c in d):
+        raise TdplayError(f"bad dice {dice!r}: expected two digits 1-6, e.g. 31")
+    if s.turn < 0:
+        s = g.from_text(g.position_id(s))
+    return g.state_from_rows(s.rows(), s.turn, (int(d[0]), int(d[1])))
+
+
 def cmd_moves(argv: list[str]) -> int:
     ap = Parser(
         prog="tdplay moves backgammon",
@@ -43,14 +57,7 @@ def cmd_moves(argv: list[str]) -> int:
         from games.backgammon import Backgammon
 
         g = Backgammon()
-        s = g.from_text(args.position)
-        if args.dice is not None:
-            d = args.dice.strip()
-            if len(d) != 2 or not all(c in "123456" for c in d):
-                raise TdplayError(f"bad dice {args.dice!r}: expected two digits 1-6, e.g. 31")
-            if s.turn < 0:
-                s = g.from_text(g.position_id(s))
-            s = g.state_from_rows(s.rows(), s.turn, (int(d[0]), int(d[1])))
+        s = position_with_dice(g, args.position, args.dice)
         if s.dice is None:
             raise TdplayError("no dice: give --dice, e.g. --dice 31")
         if g.current_player(s) < 0:
@@ -207,14 +214,7 @@ def cmd_rollout(argv: list[str]) -> int:
         from games.backgammon.search import BackgammonSearch
 
         g = Backgammon()
-        s = g.from_text(args.position)
-        if args.dice is not None:
-            d = args.dice.strip()
-            if len(d) != 2 or not all(c in "123456" for c in d):
-                raise TdplayError(f"bad dice {args.dice!r}: expected two digits 1-6, e.g. 31")
-            if s.turn < 0:
-                s = g.from_text(g.position_id(s))
-            s = g.state_from_rows(s.rows(), s.turn, (int(d[0]), int(d[1])))
+        s = position_with_dice(g, args.position, args.dice)
         if s.turn < 0:
             raise TdplayError("the opening chance node has no player to roll: give a position with one (ID:-:0)")
         if g.outcome(s) is not None:
