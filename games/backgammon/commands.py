@@ -176,12 +176,13 @@ def cmd_bearoff(argv: list[str]) -> int:
 def _rollout_blocks(W, boards, movers, trials: int, truncate: int, seed: int) -> np.ndarray:
     """Rollout heads of each afterstate, one row per block of 36 trials (the 36 first rolls each
     once): (blocks, n, 5). Blocks are independent, so their spread gives the interval."""
-    from games.backgammon.search import rollout_targets
+    from games.backgammon.search import make_workspace, rollout_targets
     blocks = max(1, -(-trials // 36))
     out = np.empty((blocks, len(boards), 5))
+    ws = make_workspace(W[0].shape[0])               # one set of search buffers for every block
     for b in range(blocks):
         seeds = (seed * 1_000_003 + b * 7919 + np.arange(len(boards))) % (2 ** 31)
-        out[b] = rollout_targets(W, boards, movers, seeds, 36, truncate)
+        out[b] = rollout_targets(W, boards, movers, seeds, 36, truncate, ws=ws)
     return out
 
 

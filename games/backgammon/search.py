@@ -500,16 +500,21 @@ def rollout_heads(W1T, b1, W2, b2, ws, boards, movers, seeds, trials, truncate, 
                 out[i, k] += y[k] / trials
 
 
+def _kernel_args(net: Any, what: str, ws: SearchWorkspace | None) -> tuple:
+    """(W1T, b1, W2, b2, ws) for the target kernels from a 198-H-5, 200-H-5 or 211-H-5 sigmoid net,
+    with a fresh workspace unless one is given."""
+    W = weights_of(net)
+    if W is None:
+        raise TdplayError(f"{what} need a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net")
+    W1, b1, W2, b2 = W
+    return np.ascontiguousarray(W1.T), b1, W2, b2, ws if ws is not None else make_workspace(W1.shape[0])
+
+
 def rollout_targets(net: Any, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray, trials: int,
                     truncate: int, ws: SearchWorkspace | None = None) -> np.ndarray:
     """``rollout_heads`` of afterstates under a 198-H-5, 200-H-5 or 211-H-5 sigmoid net: (n, 5) player-0 heads."""
-    W = weights_of(net)
-    if W is None:
-        raise TdplayError("rollout targets need a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net")
-    W1, b1, W2, b2 = W
-    ws = ws if ws is not None else make_workspace(W1.shape[0])
     out = np.empty((len(boards), 5), np.float64)
-    rollout_heads(np.ascontiguousarray(W1.T), b1, W2, b2, ws, np.ascontiguousarray(boards, np.int8),
+    rollout_heads(*_kernel_args(net, "rollout targets", ws), np.ascontiguousarray(boards, np.int8),
                   np.ascontiguousarray(movers, np.int64), np.ascontiguousarray(seeds, np.int64), int(trials),
                   int(truncate), out)
     return out
@@ -518,13 +523,8 @@ def rollout_targets(net: Any, boards: np.ndarray, movers: np.ndarray, seeds: np.
 def two_ply_targets(net: Any, boards: np.ndarray, movers: np.ndarray, ws: SearchWorkspace | None = None) -> np.ndarray:
     """``backup_heads`` of afterstates (boards (n, 2, 25) int8, movers (n,)) under a 198-H-5,
     200-H-5 or 211-H-5 sigmoid net: (n, 5) float64 player-0 heads."""
-    W = weights_of(net)
-    if W is None:
-        raise TdplayError("two-ply targets need a 198-H-5, 200-H-5 or 211-H-5 sigmoid backgammon net")
-    W1, b1, W2, b2 = W
-    ws = ws if ws is not None else make_workspace(W1.shape[0])
     out = np.empty((len(boards), 5), np.float64)
-    backup_heads(np.ascontiguousarray(W1.T), b1, W2, b2, ws, np.ascontiguousarray(boards, np.int8),
+    backup_heads(*_kernel_args(net, "two-ply targets", ws), np.ascontiguousarray(boards, np.int8),
                  np.ascontiguousarray(movers, np.int64), _ROLL_D1, _ROLL_D2, _ROLL_P, out)
     return out
 
