@@ -32,6 +32,14 @@ the 21 rolls of the 2-ply search's best play valued by its own 2-ply backup; ``g
 cubeless evaluation at its ply; ``cube=none`` (default for ``pubeval``, which has no chances)
 never doubles and always takes. ``random`` and ``human`` choose among the legal decisions as for
 any move.
+
+**Score-aware checker play** (matches): a ``td`` agent on the fast search values every position of
+its search, at every ply, by player 0's match-winning chance after the game at the state's score and
+cube (``match.equity_weights``, normalised so that a single win is +1 and a single loss -1, the
+cube dead), not by money equity: at double match point a gammon is worth no more than a single win,
+in the Crawford game the trailer plays for gammons. Its cube chances at 2 and 3 plies choose the
+replies the same way. ``score_aware=false`` plays money checker play in a match (for comparison).
+``pubeval`` and ``gnubg`` (gnubg-nn chooses its plays cubeless) play money checker play.
 """
 from __future__ import annotations
 
@@ -392,9 +400,34 @@ class CubefulAgent:
     position before the roll, the other side of ``mover`` to roll) through Janowski's formulas, or,
     without ``chances``, never double and always take."""
 
-    def __init__(self, game: CubefulBackgammon, inner: Any, chances: Any = None, x: float | None = None):
+    def __init__(self, game: CubefulBackgammon, inner: Any, chances: Any = None, x: float | None = None,
+                 searches: Sequence[Any] = (), score_aware: bool = True):
         self.game, self.inner, self.chances, self.x = game, inner, chances, x
         self.name = f"{getattr(inner, 'name', 'agent')}+cube" if chances is not None else getattr(inner, "name", "agent")
+        # the fast searches behind the checker play and the chances: in a match they value positions
+        # by the score's match-winning chances (score-aware play), in money play by money equity
+        own = getattr(inner, "search", None)
+        self.searches = [q for q in [own, *searches] if hasattr(q, "set_equity_weights")] if score_aware else []
+        self._weights_for: Any = None
+
+    @property
+    def score_aware(self) -> bool:
+        """Whether this agent's checker play follows the match score (a td agent on the fast search)."""
+        return bool(self.game.match_length) and bool(self.searches)
+
+    def follow_score(self, s: CubeState) -> None:
+        """Give the searches the weights of ``s``'s match score and cube (``match.equity_weights``)."""
+        L = self.game.match_length
+        if not L or not self.searches:
+            return
+        key = (s.score, s.cube, s.crawford)
+        if key == self._weights_for:
+            return
+        from .match import equity_weights
+        w = equity_weights(L - s.score[0], L - s.score[1], s.cube, s.crawford)
+        for q in self.searches:
+            q.set_equity_weights(w)
+        self._weights_for = key
 
     def reset(self, game: Any, player: int, rng: np.random.Generator) -> None:
         self.player = player
@@ -406,6 +439,7 @@ class CubefulAgent:
         from .cube import CENTRED as C, OWNED, cube_decision, cube_efficiency, on_roll_heads
         if self.chances is None:
             return None
+        self.follow_score(s)
         roller = s.pos.turn
         rows = rows_of(s.pos.board)
         heads0 = self.chances(np.array(rows, np.int8), 1 - roller)
@@ -429,6 +463,7 @@ class CubefulAgent:
         analyse = getattr(self.inner, "analyse", None)
         if analyse is None:
             raise AttributeError("analyse")
+        self.follow_score(s)
         return analyse(s.pos)
 
     def act(self, s: CubeState):
@@ -438,32 +473,35 @@ class CubefulAgent:
         if s.phase == OFFERED:
             d = self.decision(s)
             return TAKE if d is None or d.take else PASS
+        self.follow_score(s)
         return self.inner.act(s.pos)
 
 
-def _td_chances(agent: Any, ply: int):
+def _td_chances(agent: Any, ply: int) -> tuple[Any, list[Any]]:
+    """(chances, the extra searches they use) of a td agent at ``ply``; the chances share the agent's
+    search buffers, so they follow the same equity weights (money, or a match score's)."""
     from .search import BackgammonSearch, one_ply_heads, two_ply_targets
     search = getattr(agent, "search", None)
     if not isinstance(search, BackgammonSearch):
         raise TdplayError("cube=janowski needs a td agent on a backgammon net (198/200/211 inputs)")
     net, ws = (search.W1, search.b1, search.W2, search.b2), search.ws
     if ply >= 3:
-        return _three_ply_chances(net, ws)
+        from engine.search import Limits
+        deep = BackgammonSearch(net, Limits(depth=2))
+        return _three_ply_chances(net, ws, deep), [deep]
     fn = one_ply_heads if ply <= 1 else two_ply_targets
 
     def chances(rows: np.ndarray, mover: int) -> np.ndarray:
         return fn(net, rows.reshape(1, 2, 25), np.array([mover], np.int64), ws)[0]
-    return chances
+    return chances, []
 
 
-def _three_ply_chances(net: Any, ws: Any):
+def _three_ply_chances(net: Any, ws: Any, deep: Any):
     """The chances a 3-ply search sees before the roll: for each of the 21 rolls the roller's best play
-    by the 2-ply search, valued by its own 2-ply backup (the average over the opponent's 21 replies of
-    the heads of the best 1-ply one), averaged with the rolls' probabilities."""
-    from engine.search import Limits
+    by the 2-ply search ``deep``, valued by its own 2-ply backup (the average over the opponent's 21
+    replies of the heads of the best 1-ply one), averaged with the rolls' probabilities."""
     from .game import ROLLS
-    from .search import BackgammonSearch, two_ply_targets
-    deep = BackgammonSearch(net, Limits(depth=2))
+    from .search import two_ply_targets
 
     def chances(rows: np.ndarray, mover: int) -> np.ndarray:
         roller = 1 - mover
@@ -502,6 +540,11 @@ def _cubeful_factory(kind: str):
         params = dict(params)
         cube = str(params.pop("cube", "none" if kind == "pubeval" else "janowski")).lower()
         x = params.pop("x", None)
+        score_aware = params.pop("score_aware", True)
+        try:
+            score_aware = bool(coerce(score_aware, bool))
+        except (TypeError, ValueError):
+            raise TdplayError(f"agent {kind}: score_aware={score_aware!r}: expected true or false") from None
         if cube not in ("janowski", "none"):
             raise TdplayError(f"agent {kind}: cube={cube!r}: expected janowski or none")
         if x is not None:
@@ -513,17 +556,18 @@ def _cubeful_factory(kind: str):
                 raise TdplayError(f"agent {kind}: x={x} must be in [0, 1]")
         spec = kind + (":" + ",".join(f"{k}={v}" for k, v in params.items()) if params else "")
         inner = load_agent(game.base, spec)
-        chances = None
+        chances, searches = None, []
         if cube == "janowski":
             if kind == "td":
-                chances = _td_chances(inner, int(params.get("ply", 1)))
+                chances, searches = _td_chances(inner, int(params.get("ply", 1)))
             elif kind == "gnubg":
                 chances = _gnubg_chances(inner)
             else:
                 raise TdplayError(f"agent {kind}: has no cubeless chances for cube=janowski; use cube=none")
-        return CubefulAgent(game, inner, chances, x)
+        return CubefulAgent(game, inner, chances, x, searches, score_aware)
     factory.__name__ = f"make_cubeful_{kind}_agent"
-    factory.__doc__ = f"``{kind}:...,cube=janowski|none[,x=X]`` in the cubeful game."
+    factory.__doc__ = (f"``{kind}:...,cube=janowski|none[,x=X]`` in the cubeful game"
+                       + (" (``score_aware=false``: money checker play in a match)." if kind == "td" else "."))
     return factory
 
 

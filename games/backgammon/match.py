@@ -74,7 +74,8 @@ from typing import Callable, Sequence
 
 from games.backgammon.cube import CONTACT_X, action_words
 
-__all__ = ["MatchEquityTable", "KAZAROSS_XG2", "MatchScore", "mwc", "match_score_after",
+__all__ = ["MatchEquityTable", "KAZAROSS_XG2", "MatchScore", "mwc", "match_score_after", "equity_weights",
+           "emg_to_mwc", "mwc_to_emg",
            "MatchCubeDecision", "match_cube_decision", "dead_take_point", "format_match_decision",
            "CENTRED", "OWNED", "OPPONENT"]
 
@@ -200,6 +201,44 @@ def match_score_after(away_me: int, away_opp: int, points_won_by_me: int, crawfo
     was_one = 1 in (a, b)
     is_one = 1 in (na, nb)
     return MatchScore(na, nb, crawford=is_one and not was_one, post_crawford=is_one and was_one)
+
+
+def _outcome_mwcs(away0: int, away1: int, cube: int, crawford: bool,
+                  met: MatchEquityTable) -> tuple[list[float], list[float]]:
+    """Player 0's MWC after winning and after losing 1, 2, 3 times ``cube`` points."""
+    win = [match_score_after(away0, away1, k * cube, crawford).mwc(met) for k in (1, 2, 3)]
+    lose = [match_score_after(away0, away1, -k * cube, crawford).mwc(met) for k in (1, 2, 3)]
+    return win, lose
+
+
+def equity_weights(away0: int, away1: int, cube: int = 1, crawford: bool = False,
+                   met: MatchEquityTable = KAZAROSS_XG2) -> tuple[float, ...]:
+    """Score-aware checker play: weights (c, a1..a5) with which c + a . heads (player 0's cubeless
+    heads win, wg, wbg, lg, lbg) is player 0's match-winning chance after this game, the cube dead
+    at ``cube``, in gnubg's *normalised* units (EMG, equivalent to money game: -1 = losing a single
+    game, +1 = winning one, so a gammon is worth what the score makes it, 0 at DMP or in a Crawford
+    game where a gammon gains nothing). ``emg_to_mwc`` turns such a value back into MWC."""
+    win, lose = _outcome_mwcs(away0, away1, int(cube), crawford, met)
+    span = win[0] - lose[0]
+    if span <= 0.0:
+        raise ValueError(f"winning and losing a game are worth the same at {away0}-away, {away1}-away")
+    s = 2.0 / span
+    return (-1.0, s * span, s * (win[1] - win[0]), s * (win[2] - win[1]), s * (lose[1] - lose[0]),
+            s * (lose[2] - lose[1]))
+
+
+def emg_to_mwc(emg: float, away0: int, away1: int, cube: int = 1, crawford: bool = False,
+               met: MatchEquityTable = KAZAROSS_XG2) -> float:
+    """Player 0's MWC of a normalised value (``equity_weights``' units) at that score and cube."""
+    win, lose = _outcome_mwcs(away0, away1, int(cube), crawford, met)
+    return lose[0] + (float(emg) + 1.0) * (win[0] - lose[0]) / 2.0
+
+
+def mwc_to_emg(mwc: float, away0: int, away1: int, cube: int = 1, crawford: bool = False,
+               met: MatchEquityTable = KAZAROSS_XG2) -> float:
+    """Player 0's MWC in normalised units (``equity_weights``' units): -1 losing, +1 winning a single game."""
+    win, lose = _outcome_mwcs(away0, away1, int(cube), crawford, met)
+    return 2.0 * (float(mwc) - lose[0]) / (win[0] - lose[0]) - 1.0
 
 
 # --------------------------------------------------------------------------------------------

@@ -41,6 +41,11 @@ ROOT_KEEP, ROOT_MARGIN = 8, 0.16
 DEEP_KEEP, DEEP_MARGIN = 2, 0.04
 
 
+# player-0 value of player-0 heads (win, wg, wbg, lg, lbg) as eq[0] + eq[1:] . heads: cubeless money
+# equity 2w - 1 + wg + wbg - lg - lbg; a match score gives other weights (``match.equity_weights``)
+MONEY_WEIGHTS = np.array([-1.0, 2.0, 1.0, 1.0, -1.0, -1.0])
+
+
 class SearchWorkspace(NamedTuple):
     """Buffers of the search kernels, by name: one move-generation workspace per level (the fields
     of ``kernels.Workspace``, each with a leading level axis: 0 = the root's replies, 1 = their
@@ -67,6 +72,7 @@ class SearchWorkspace(NamedTuple):
     order: np.ndarray         # (cap,) int64: filter order scratch
     nodes: np.ndarray         # (1,) int64: net evaluations so far
     heads: np.ndarray         # (5,) float64: one evaluation's heads (made consistent on v2 and v3)
+    eq: np.ndarray            # (6,) float64: player-0 value = eq[0] + eq[1:] . heads (money: MONEY_WEIGHTS)
 
 
 def make_workspace(hidden: int) -> SearchWorkspace:
@@ -82,7 +88,7 @@ def make_workspace(hidden: int) -> SearchWorkspace:
         pre=np.zeros((1 + L, hidden), np.float64), feats=np.zeros((1 + L, K.N_FEATURES_V3), np.float64),
         values=np.zeros((L, cap), np.float64),
         hidden=np.zeros(hidden, np.float64), order=np.zeros(cap, np.int64), nodes=np.zeros(1, np.int64),
-        heads=np.zeros(5, np.float64))
+        heads=np.zeros(5, np.float64), eq=MONEY_WEIGHTS.copy())
 
 
 @njit(cache=True)
@@ -225,10 +231,28 @@ def _heads_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
 
 
 @njit(cache=True, fastmath=True)
-def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent):
-    """Player-0 equity of position (p0, p1) from its hidden pre-activations (``_heads_of_pre``)."""
+def _equity_of_pre(W2, b2, acc, h, y, p0, p1, consistent, eq):
+    """Player-0 value of position (p0, p1) from its hidden pre-activations (``_heads_of_pre``),
+    weighted by ``eq`` (``MONEY_WEIGHTS``: cubeless money equity)."""
     _heads_of_pre(W2, b2, acc, h, y, p0, p1, consistent)
-    return 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
+    return _weighted(eq, y)
+
+
+@njit(cache=True, inline="always")
+def _weighted(eq, y):
+    """eq[0] + eq[1:] . y: the player-0 value of player-0 heads ``y``."""
+    return eq[0] + eq[1] * y[0] + eq[2] * y[1] + eq[3] * y[2] + eq[4] * y[3] + eq[5] * y[4]
+
+
+@njit(cache=True)
+def _result_value0(eq, pts, mover):
+    """Player-0 value of a game that ``mover`` has just won by ``pts`` (1, 2, 3) points: the value of
+    its exact heads (money weights: +-pts)."""
+    g = 1.0 if pts >= 2 else 0.0
+    b = 1.0 if pts >= 3 else 0.0
+    if mover == 0:
+        return eq[0] + eq[1] + eq[2] * g + eq[3] * b
+    return eq[0] + eq[4] * g + eq[5] * b
 
 
 @njit(cache=True)
@@ -238,16 +262,15 @@ def _after_value0(W1T, b1, W2, b2, ws, me, opp, mover):
     for i in range(25):
         s += me[i]
     if s == 0:
-        pts = K._result_points(me, opp)
-        return float(pts) if mover == 0 else -float(pts)
+        return _result_value0(ws.eq, K._result_points(me, opp), mover)
     acc = ws.pre[0]
     cons = K.consistent_inputs(W1T.shape[0])
     ws.nodes[0] += 1
     if mover == 0:
         _pre_full(W1T, b1, me, opp, 1, acc, ws.feats[0])
-        return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, me, opp, cons)
+        return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, me, opp, cons, ws.eq)
     _pre_full(W1T, b1, opp, me, 0, acc, ws.feats[0])
-    return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, opp, me, cons)
+    return _equity_of_pre(W2, b2, acc, ws.hidden, ws.heads, opp, me, cons, ws.eq)
 
 
 @njit(cache=True)
@@ -274,15 +297,14 @@ def _level_values(W1T, b1, W2, b2, ws, lv, n, me, opp, mover):
         for i in range(25):
             s += nme[i]
         if s == 0:
-            pts = K._result_points(nme, nopp)
-            vals[k] = float(pts) if mover == 0 else -float(pts)
+            vals[k] = _result_value0(ws.eq, K._result_points(nme, nopp), mover)
             continue
         if mover == 0:
             _pre_delta(W1T, base, me, opp, nme, nopp, acc, bfeat, feat)
-            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nme, nopp, cons)
+            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nme, nopp, cons, ws.eq)
         else:
             _pre_delta(W1T, base, opp, me, nopp, nme, acc, bfeat, feat)
-            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nopp, nme, cons)
+            vals[k] = _equity_of_pre(W2, b2, acc, h, ws.heads, nopp, nme, cons, ws.eq)
     ws.nodes[0] += n
 
 
@@ -363,8 +385,7 @@ def _chance_3(W1T, b1, W2, b2, ws, me, opp, mover, keep, margin, rd1, rd2, rp):
             for i in range(25):
                 s += nme[i]
             if s == 0:
-                pts = K._result_points(nme, nopp)
-                v = float(pts) if mover == 0 else -float(pts)
+                v = _result_value0(ws.eq, K._result_points(nme, nopp), mover)
             else:
                 v = _chance_best1(W1T, b1, W2, b2, ws, 2, nopp, nme, 1 - mover, rd1, rd2, rp)
             if q == 0 or (mover == 0 and v > best) or (mover == 1 and v < best):
@@ -457,7 +478,7 @@ def _mean_best_heads(W1T, b1, W2, b2, ws, me, opp, roller, rd1, rd2, rp, out):
             else:
                 _pre_delta(W1T, base, opp, me, nopp, nme, acc, bfeat, feat)
                 _heads_of_pre(W2, b2, acc, h, y, nopp, nme, cons)
-            v = 2.0 * y[0] - 1.0 + (y[1] - y[3]) + (y[2] - y[4])
+            v = _weighted(ws.eq, y)
             if m == 0 or (roller == 0 and v > best) or (roller == 1 and v < best):
                 best = v
                 for k in range(5):
@@ -515,8 +536,7 @@ def _greedy_play(W1T, b1, W2, b2, ws, board, side, d1, d2, ply, rd1, rd2, rp):
             for i in range(25):
                 t += nme[i]
             if t == 0:
-                pts = K._result_points(nme, nopp)
-                v = float(pts) if side == 0 else -float(pts)
+                v = _result_value0(ws.eq, K._result_points(nme, nopp), side)
             elif ply == 2:
                 v = _chance_best1(W1T, b1, W2, b2, ws, 1, nopp, nme, 1 - side, rd1, rd2, rp)
             else:
@@ -785,6 +805,15 @@ class BackgammonSearch:
 
     def reset(self) -> None:
         self.nodes = 0
+
+    def set_equity_weights(self, weights: Sequence[float] | None) -> None:
+        """Value positions as ``weights[0] + weights[1:] . heads`` (player-0 heads win, wg, wbg, lg,
+        lbg) instead of cubeless money equity: a match score's weights (``match.equity_weights``,
+        normalised match-winning chances) make every ply of the search score-aware; None = money."""
+        w = MONEY_WEIGHTS if weights is None else np.asarray(weights, np.float64)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise TdplayError("backgammon search: equity weights are 6 finite numbers (constant + 5 heads)")
+        self.ws.eq[:] = w
 
     def _values(self, state, moves: Sequence[Any], ply: int) -> np.ndarray:
         """Player-0 values of ``moves`` (plays of ``state``) searched at ``ply``."""

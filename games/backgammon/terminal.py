@@ -218,7 +218,7 @@ class BackgammonTerminal(TerminalPlay):
         seen = {m for m, _ in rows}
         extra = [(m, v) for m, v in res.info.get("shallow", []) if m not in seen][:5 - len(rows)]
         best = rows[0][1]
-        lines = [f"{self.agent_name}'s top plays (equity for you, cubeless):"]
+        lines = [f"{self.agent_name}'s top plays ({self.value_label()}):"]
         for i, (m, v) in enumerate(rows):
             lines.append(f"  {i + 1}. {g.format_move(s, m):<26} {v:+.3f}  ({depth}-ply)"
                          + ("" if i == 0 else f"  {v - best:+.3f}"))
@@ -228,6 +228,10 @@ class BackgammonTerminal(TerminalPlay):
         if cube:
             lines.append(cube)
         return "\n".join(lines)
+
+    def value_label(self) -> str:
+        """What the hint's and coach's play values are."""
+        return "equity for you, cubeless"
 
     def cube_text(self, s) -> str | None:
         """The money cube decision the player on roll had before this roll (the game itself is
@@ -327,6 +331,11 @@ class CubefulTerminal(BackgammonTerminal):
         if s.phase != 0:
             return self.g.parse_move(s, text)
         return super().parse(s, text, moves)
+
+    def value_label(self) -> str:
+        if self.g.match_length and getattr(self.analyst, "score_aware", False):
+            return "your match-winning chance at this score, normalised: +1 = a single win, -1 = a single loss"
+        return super().value_label()
 
     def _decision(self, s):
         decide = getattr(self.analyst, "decision", None)
