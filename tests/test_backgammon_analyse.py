@@ -222,3 +222,73 @@ def test_the_command_line_refuses_in_one_line(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2 and not r.stdout and "Traceback" not in r.stderr
     assert r.stderr.strip() == f"error: {tmp_path / 'missing.mat'}: no such file"
+
+
+@pytest.fixture(scope="module")
+def match_run(tmp_path_factory):
+    """Five-point matches: the analyst (score-aware) against the same net playing money checker plays."""
+    return _arena(tmp_path_factory.mktemp("match"), "backgammon:match=5",
+                  [TD1, TD1 + ",score_aware=false"], 4, 5)
+
+
+def test_match_analysis_prices_plays_by_the_score(match_run, analyst, capsys):
+    from engine.registry import load_game
+    from engine.search import Limits
+    from games.backgammon.match import equity_weights, match_score_after, mwc_to_emg
+    from games.backgammon.search import BackgammonSearch
+    games, what = analyse_file(os.path.join(match_run, "results.jsonl"), analyst)
+    assert what["match"] == 5 and what["cubeful"] and len(games) == 4
+    money_seat = [ga.names.index(TD1 + ",score_aware=false") for ga in games]
+    # the score-aware side is the analyst itself: no error at all; the money player errs
+    assert all(d.loss == 0.0 for ga, p in zip(games, money_seat) for d in ga.decisions if d.player != p)
+    money = [d for ga, p in zip(games, money_seat) for d in ga.decisions if d.player == p]
+    assert sum(d.loss for d in money if d.kind == "checker") > 0.02
+    # each checker loss recomputed: a search valued by the weights of the position's score and cube
+    g = load_game("backgammon", match=5)
+    W = (analyst.search.W1, analyst.search.b1, analyst.search.W2, analyst.search.b2)
+    checked = 0
+    for d in sorted((d for d in money if d.kind == "checker" and d.loss > 0), key=lambda d: -d.loss)[:4]:
+        s = g.from_text(d.position)
+        search = BackgammonSearch(W, Limits(depth=1))
+        search.set_equity_weights(equity_weights(5 - s.score[0], 5 - s.score[1], s.cube, s.crawford))
+        best, played = g.base.parse_move(s.pos, d.best), g.base.parse_move(s.pos, d.played)
+        vb, vp = search.evaluate_moves(s.pos, [best, played], 1)
+        assert abs((vb - vp) - d.loss) < 1e-9
+        # the MWC per normalised unit is half the swing between winning and losing a single game
+        me = s.pos.turn
+        a, b = 5 - s.score[me], 5 - s.score[1 - me]
+        swing = match_score_after(a, b, s.cube, s.crawford).mwc() - match_score_after(a, b, -s.cube, s.crawford).mwc()
+        assert abs(d.mwc_per_unit - swing / 2) < 1e-12
+        assert abs(mwc_to_emg(0.5 * swing + match_score_after(a, b, -s.cube, s.crawford).mwc(), a, b, s.cube,
+                              s.crawford)) < 1e-12
+        checked += 1
+    assert checked >= 2
+    st = stats_of([d for ga in games for d in ga.decisions], None)
+    assert abs(st.unnormalised - sum(d.loss * d.mwc_per_unit for ga in games for d in ga.decisions
+                                     if d.kind == "cube" or not d.forced)) < 1e-12
+    rc, out, err = _analyse([match_run, "--ply", "1", "--model", os.path.join(ROOT, MODEL)], capsys)
+    assert rc == 0 and not err
+    assert "normalised** units (EMG" in out and "total error (MWC lost)" in out and "%) |" in out
+
+
+def test_match_cube_decisions_are_the_match_equity_tables(match_run, analyst):
+    from engine.registry import load_agent, load_game
+    from games.backgammon.cubeful import DECIDE, OFFERED
+    from games.backgammon.match import mwc_to_emg
+    games, _ = analyse_file(os.path.join(match_run, "results.jsonl"), analyst)
+    g = load_game("backgammon", match=5)
+    agent = load_agent(g, f"td:model={os.path.join(ROOT, MODEL)},ply=1")
+    seen = {DECIDE: 0, OFFERED: 0}
+    for d in (d for ga in games for d in ga.decisions if d.kind == "cube"):
+        s = g.from_text(d.position)
+        m = agent.decision(s)
+        roller = s.pos.turn
+        norm = lambda v: mwc_to_emg(v, 5 - s.score[roller], 5 - s.score[1 - roller], s.cube, s.crawford)  # noqa
+        if s.phase == DECIDE:
+            best = max(norm(m.nd), norm(min(m.dt, m.dp))) if m.can_double else norm(m.nd)
+            mine = norm(min(m.dt, m.dp)) if d.played == "double" else norm(m.nd)
+        else:
+            best, mine = max(-norm(m.dt), -norm(m.dp)), -norm(m.dt) if d.played == "take" else -norm(m.dp)
+        assert abs(d.best_eq - best) < 1e-9 and abs(d.played_eq - mine) < 1e-9
+        seen[s.phase] += 1
+    assert seen[DECIDE] > 20
