@@ -79,10 +79,16 @@ def _game_block(number: int, names: tuple[str, str], scores: tuple[int, int], st
         if not rows or col == 0 or rows[-1][1]:
             rows.append(["", ""])
         rows[-1][col] = cell
+    win = f"Wins {points} point{'s' if points != 1 else ''}{' and the match' if and_match else ''}"
+    if winner_col == 1 and rows and rows[-1] == ["Drops", ""]:
+        # the right column's win after a left "Drops" goes on the same row, as GNU Backgammon writes
+        # it: its import misreads a lone "Drops" row followed by the "Wins" line (the next game is lost)
+        rows[-1][1], winner_col = win, None
     for n, (a, b) in enumerate(rows, 1):
-        lines.append(f"{n:3d}) {a:<28} {b}".rstrip())
+        # two spaces at least between the cells: GNU Backgammon's import reads a long left roll and a
+        # "Doubles => N" one space after it as one unrecognised move (and drops the double)
+        lines.append(f"{n:3d}) {a:<28}{'  ' if len(a) >= 28 and b else ' '}{b}".rstrip())
     if winner_col is not None:  # unnumbered, in the winner's column
-        win = f"Wins {points} point{'s' if points != 1 else ''}{' and the match' if and_match else ''}"
         lines.append(" " * (5 if winner_col == 0 else 34) + win)
     lines.append("")
     return lines
