@@ -1,9 +1,11 @@
 """Reading Jellyfish / GNU Backgammon ``.mat`` match files (``export match mat`` / ``import mat``).
 
 ``parse_mat(text)`` reads the text into a ``MatFile`` of ``MatGame``s, each a list of ``MatAction``s in
-the order they were played; ``replay_mat(mat, game_number)`` plays one game again on this project's
-money-game rules (``backgammon:cube=money``) and checks every roll, checker play, cube action and the
-result against them. Every problem is one ``TdplayError`` line naming the game and the file's line.
+the order they were played; ``replay_mat(mat, game_number)`` plays one game again and checks every
+roll, checker play, cube action and the result against them: a money session (``0 point match``)
+on this project's money-game rules (``backgammon:cube=money``), an ``L point match`` on the match
+rules (``backgammon:match=L``, from the game's score, the Crawford rule included). Every problem is
+one ``TdplayError`` line naming the game and the file's line.
 
 The format (not formally specified; the layout below is GNU Backgammon's writer, ``ExportMatchMat`` /
 ``ExportGameJF`` in gnubg's ``export.c``, and this project's ``records.export_mat``):
@@ -19,18 +21,29 @@ The format (not formally specified; the layout below is GNU Backgammon's writer,
   A game the right column opens starts ``  1)`` with an empty left cell. Which column a lone cell
   belongs to is read from its indentation (right: 20 or more characters after the row number).
 
+Results: a ``Wins`` line where the replay ends the game must give the points the game scores (the
+cube times 1, 2 or 3; a match counts them uncapped, as GNU Backgammon writes them: ``Wins 6 points``
+when 2 were needed); one ``and the match`` may give fewer. A ``Wins N points`` line while the game
+is not over is the loser's **resignation**: accepted when N is the cube times 1, 2 or 3 (a single,
+gammon or backgammon resigned), reported as ``MatReplay.resigned`` with the outcome's reason
+``"resigned"``; the game's last state is the unfinished position. In a match each game's score line
+must follow the previous game's score and points, and no game may follow the one that won it.
+
+The **Crawford game** is not written in a ``.mat``: it is inferred (``crawford_game``) as the game in
+which a side's score is L-1 for the first time in the file; the cube is refused there. Later games
+are post-Crawford (the cube is back).
+
 Not supported (refused with a clear line): beavers and raccoons (``Beavers => 4``: this game plays
-no beavers), resignations (a ``Wins`` line before the game is over), Snowie's ``Illegal play``
-cells and edited positions, variants other than backgammon (``; [Variation ...]`` is skipped as a
-comment line, not honoured).
+no beavers), Snowie's ``Illegal play`` cells and edited positions, matches longer than 25 points,
+variants other than backgammon (``; [Variation ...]`` is skipped as a comment line, not honoured).
 """
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
-from engine.game import TERMINAL, TdplayError
+from engine.game import TERMINAL, Outcome, TdplayError
 
 RIGHT_COLUMN = 20        # a lone cell starting this many characters after "n)" is the right column's
 
@@ -56,6 +69,7 @@ class MatGame:
     line: int = 0                       # line of " Game K"
     result_line: int = 0                # line of the "Wins" cell
     and_match: bool = False             # "Wins N points and the match"
+    players_line: int = 0               # line of the players line (the score before the game)
 
 
 @dataclass
@@ -187,7 +201,7 @@ def _parse_game(lines: list[str], k: int, number: int, mat: MatFile) -> MatGame:
             raise _err(where, f"scores {scores[0]}-{scores[1]} do not follow game {last.number} "
                               f"({last.scores[0]}-{last.scores[1]}, then {last.points} to "
                               f"{last.players[last.winner]!r}): expected {want[0]}-{want[1]}")
-    game = MatGame(number, players, scores, [], None, 0, line=gline)
+    game = MatGame(number, players, scores, [], None, 0, line=gline, players_line=k + 1)
     k += 1
     expect_row = 1
     cube, pending, dropped = 1, None, None   # pending: the column whose double awaits an answer
@@ -284,16 +298,32 @@ def _parse_game(lines: list[str], k: int, number: int, mat: MatFile) -> MatGame:
 # ------------------------------------------------------------------------------------------------
 @dataclass
 class MatReplay:
-    """One game of a ``.mat`` played again: player 0 is the left column, player 1 the right."""
+    """One game of a ``.mat`` played again: player 0 is the left column, player 1 the right.
+
+    ``decisions[k]`` is the state the k-th decision was taken in and ``moves[k]`` the decision taken
+    (a checker ``Move`` or a ``CubeAction``, "roll" decisions included); the states are the game's
+    own (``backgammon:cube=money``, or ``backgammon:match=L`` for a match file), so in a match they
+    carry the score before this game and the Crawford flag. ``final`` is the last state reached:
+    the terminal state (money play, a match's last game), the next game's opening (a match game
+    that does not end the match: its score holds this game's points), or the unfinished position
+    of a resigned game. ``end`` is the state this game ended in (the finished position or the
+    passed double; for a resignation the unfinished position; None for an unfinished game)."""
     game_number: int
     states: list[Any]              # every state, from the opening chance node to the last
     decisions: list[Any]           # the states at which the players decided, in order
     moves: list[Any]               # the decision taken at each (CubeAction or checker Move)
     texts: list[str]               # each move in the game's notation ("roll", "24/13", "double")
     actions: list[int]             # the index in MatGame.actions behind each move (-1: an implied "roll")
-    outcome: Any                   # engine.game.Outcome with the file's points, None if unfinished
+    outcome: Any                   # engine.game.Outcome in points of this game (the file's), None if unfinished
     jacoby: bool | None            # which rule fitted the result: True / False, None if both or no result
     checker_plays: int
+    match_length: int = 0          # the file's match length (0: money play)
+    score: tuple[int, int] = (0, 0)    # the match score before this game (left, right); money: the session's
+    crawford: bool = False         # this game is the Crawford game (inferred: see crawford_game)
+    post_crawford: bool = False    # a side is 1-away and this is no Crawford game: the cube is back
+                                   # (CubefulBackgammon.post_crawford; so is a 1-point match)
+    resigned: bool = False         # the game ended by resignation: the 'Wins' line came before the end
+    end: Any = None                # the state this game ended in (see above)
 
     @property
     def final(self) -> Any:
@@ -318,36 +348,97 @@ def jf_to_gnubg(play: str) -> str:
     return " ".join(out) or "pass"
 
 
-def replay_mat(mat: MatFile, game_number: int, game: Any = None) -> MatReplay:
-    """Play game ``game_number`` (1-based) of ``mat`` again on ``backgammon:cube=money``, checking
-    every move; the left column is player 0."""
+def crawford_game(mat: MatFile, game_number: int) -> bool:
+    """Whether game ``game_number`` of a match file is the Crawford game, which a ``.mat`` does not
+    say: it is when a side's score is L-1 in this game and in no earlier game of the file. The
+    file's first game with a side at L-1 is taken for the Crawford game when the file has no earlier
+    game to tell (a file that starts at 4-2 of a 5-point match may start after it: then a double
+    in that game is refused); a first game with both sides at L-1 is post-Crawford, and the first
+    game of a 1-point match is no Crawford game (no side has reached 1-away)."""
+    L = mat.match_length
+    if not L or L < 2 or not 1 <= game_number <= len(mat.games):
+        return False
+    scores = mat.games[game_number - 1].scores
+    if L - 1 not in scores:
+        return False
+    if game_number == 1:
+        return scores != (L - 1, L - 1)
+    return all(L - 1 not in g.scores for g in mat.games[:game_number - 1])
+
+
+def _match_game(mat: MatFile, where: str) -> Any:
     from engine.registry import load_game
-    from .cubeful import CENTRED, DECIDE, DOUBLE, OFFERED, PASS, PLAY, ROLL, TAKE
+    L = mat.match_length
+    if not L:
+        return load_game("backgammon", cube="money")
+    if L > 25:
+        raise TdplayError(f"{where}: a {L} point match: this project plays matches of 1 to 25 points "
+                          "(backgammon:match=1..25)")
+    return load_game("backgammon", match=L)
+
+
+def _pts(n: int) -> str:
+    return f"{n} point{'s' if n != 1 else ''}"
+
+
+def replay_mat(mat: MatFile, game_number: int, game: Any = None) -> MatReplay:
+    """Play game ``game_number`` (1-based) of ``mat`` again, checking every move and the result: a
+    money session on ``backgammon:cube=money``, a match file on ``backgammon:match=L`` from the
+    game's score (the default ``game`` picks which); the left column is player 0. A ``Wins`` line
+    before the game is over is the loser's resignation (of 1, 2 or 3 times the cube)."""
     from engine.game import CHANCE
+    from .cubeful import CENTRED, DECIDE, OFFERED, PASS, PLAY, ROLL, TAKE, CubeState, DOUBLE
 
     if not 1 <= game_number <= len(mat.games):
         raise TdplayError(f"game {game_number}: the file has {len(mat.games)} game(s)")
-    G = game or load_game("backgammon", cube="money")
     mg = mat.games[game_number - 1]
+    L = mat.match_length
+    G = game if game is not None else _match_game(mat, f"game {game_number}, line {mg.line}")
+    if getattr(G, "match_length", 0) != L or not hasattr(G, "base"):
+        have = f"backgammon:match={G.match_length}" if getattr(G, "match_length", 0) else \
+            "backgammon:cube=money" if hasattr(G, "base") else "a game without the cube"
+        want = f"backgammon:match={L}" if L else "backgammon:cube=money"
+        raise TdplayError(f"game {game_number}, line {mg.line}: the file is "
+                          f"{f'a {L} point match' if L else 'a money session'}, played on {want}, "
+                          f"not on {have}")
     side = ("left", "right")
+    crawford = crawford_game(mat, game_number)
     s = G.new_initial_state()
+    if L:
+        if max(mg.scores) >= L:
+            raise _err(f"game {game_number}, line {mg.players_line}",
+                       f"the score {mg.scores[0]}-{mg.scores[1]} has already won the {L} point match")
+        s = CubeState(s.pos, score=(mg.scores[0], mg.scores[1]), crawford=crawford)
+    post = bool(G.post_crawford(s)) if L else False
     states, decisions, moves, texts, idx = [s], [], [], [], []
     plays = 0
+    ended = False                           # the replay reached TERMINAL or the next game's opening
+    end = None
 
     def where(a: MatAction) -> str:
         return f"game {game_number}, line {a.line}"
 
     def decide(m: Any, i: int) -> None:
-        nonlocal s
+        nonlocal s, ended, end
+        before = s
         decisions.append(s)
         moves.append(m)
         texts.append(G.format_move(s, m))
         idx.append(i)
         s = G.afterstate(s, m)
         states.append(s)
+        if G.current_player(s) == TERMINAL or (L and s.pos.turn < 0):
+            ended = True
+            if G.current_player(s) == TERMINAL:
+                end = s
+            elif m == PASS:             # a match's next game: the state the game ended in, as money play has it
+                end = replace(before, dropped=1 - before.pos.turn)
+            else:
+                end = CubeState(G.base.afterstate(before.pos, m, check=False), before.cube, before.owner, PLAY,
+                                score=before.score, crawford=before.crawford)
 
     for i, a in enumerate(mg.actions):
-        if G.current_player(s) == TERMINAL:
+        if ended:
             raise _err(where(a), f"{_q(a.text)} follows the end of the game")
         if a.kind == "move":
             if i == 0:
@@ -374,6 +465,10 @@ def replay_mat(mat: MatFile, game_number: int, game: Any = None) -> MatReplay:
                     s.phase == PLAY and G.current_player(s) != CHANCE):
                 raise _err(where(a), f"{_q(a.text)}: it is not the {side[a.player]} column's turn to roll")
             if s.phase != DECIDE:
+                if s.crawford:
+                    raise _err(where(a), f"{_q(a.text)}: no doubling in the Crawford game (score "
+                                         f"{s.score[0]}-{s.score[1]} of a {L} point match, a side 1-away "
+                                         "for the first time in the file)")
                 why = "the cube is the opponent's" if s.owner not in (CENTRED, a.player) else "the cube is at its limit"
                 raise _err(where(a), f"{_q(a.text)}: the {side[a.player]} column may not double ({why})")
             decide(DOUBLE, i)
@@ -382,32 +477,68 @@ def replay_mat(mat: MatFile, game_number: int, game: Any = None) -> MatReplay:
                 raise _err(where(a), f"{_q(a.text)} answers no double")
             decide(TAKE if a.kind == "take" else PASS, i)
 
-    over = G.current_player(s) == TERMINAL
+    info = dict(match_length=L, score=(mg.scores[0], mg.scores[1]), crawford=crawford, post_crawford=post)
     last = mg.actions[-1]
     if mg.winner is None:
-        if over:
+        if ended:
             raise _err(f"game {game_number}, line {last.line}", "the game is over here, yet no 'Wins' line follows")
-        return MatReplay(game_number, states, decisions, moves, texts, idx, None, None, plays)
+        if L and game_number < len(mat.games):
+            raise _err(f"game {game_number}, line {last.line}", "the game has no result, yet a game follows it")
+        return MatReplay(game_number, states, decisions, moves, texts, idx, None, None, plays, **info)
     wl = f"game {game_number}, line {mg.result_line}"
-    cell = f"'Wins {mg.points} point{'s' if mg.points != 1 else ''}'"
-    if not over:
-        raise _err(wl, f"{cell}: the game is not over (resignations are not supported)")
-    o = G.outcome(s)
-    if o.winner != mg.winner:
-        raise _err(wl, f"{cell} stands in the {side[mg.winner]} column, but the {side[o.winner]} column won")
-    if o.reason == "dropped":
-        full = {False: s.cube}
-    else:
-        base = int(abs(G.base.outcome(s.pos).returns[0]))
-        full = {False: base * s.cube}
-        if mat.match_length == 0:
-            full[True] = (1 if s.cube == 1 and s.owner == CENTRED else base) * s.cube
-    fits = [j for j, v in full.items() if v == mg.points or (mg.and_match and mat.match_length and mg.points < v)]
-    if not fits:
-        want = " or ".join(sorted({str(v) for v in full.values()}))
-        raise _err(wl, f"{cell} differs from the replay: the {side[o.winner]} column wins a {o.reason} "
-                       f"with the cube at {s.cube}, {want} point(s)")
-    jac = fits[0] if len(fits) == 1 and len(full) == 2 else None
+    cell = f"'Wins {_pts(mg.points)}{' and the match' if mg.and_match else ''}'"
     v = float(mg.points)
-    outcome = type(o)(returns=(v, -v) if o.winner == 0 else (-v, v), winner=o.winner, reason=o.reason)
-    return MatReplay(game_number, states, decisions, moves, texts, idx, outcome, jac, plays)
+    if not ended:                       # the loser resigned: a single, gammon or backgammon at the cube
+        c = s.cube
+        if mg.points not in (c, 2 * c, 3 * c) and not (mg.and_match and L and mg.points < 3 * c):
+            raise _err(wl, f"{cell}: the game is not over, and a resignation with the cube at {c} gives "
+                           f"{c}, {2 * c} or {3 * c} points")
+        o = Outcome(returns=(v, -v) if mg.winner == 0 else (-v, v), winner=mg.winner, reason="resigned")
+        _check_next(mat, game_number, mg.winner, mg.points, mg.result_line)
+        return MatReplay(game_number, states, decisions, moves, texts, idx, o, None, plays, resigned=True,
+                         end=s, **info)
+    if end.dropped >= 0:
+        winner, reason, full = 1 - end.dropped, "dropped", {False: end.cube}
+    else:
+        ob = G.base.outcome(end.pos)
+        base = int(abs(ob.returns[0]))
+        winner, reason, full = ob.winner, ob.reason, {False: base * end.cube}
+        if not L:
+            full[True] = (1 if end.cube == 1 and end.owner == CENTRED else base) * end.cube
+    if winner != mg.winner:
+        raise _err(wl, f"{cell} stands in the {side[mg.winner]} column, but the {side[winner]} column won")
+    fits = [j for j, p in full.items() if p == mg.points or (mg.and_match and L and mg.points < p)]
+    if not fits:
+        want = " or ".join(sorted({str(p) for p in full.values()}))
+        raise _err(wl, f"{cell} differs from the replay: the {side[winner]} column wins a {reason} "
+                       f"with the cube at {end.cube}, {want} point(s)")
+    if L and s.pos.turn < 0:            # the game's own next opening: the points it counted
+        got = s.score[winner] - mg.scores[winner]
+        if got != full[False]:
+            raise _err(wl, f"{cell}: the match game counted {_pts(got)} to the {side[winner]} column")
+    jac = fits[0] if len(fits) == 1 and len(full) == 2 else None
+    _check_next(mat, game_number, winner, full[False], mg.result_line)
+    outcome = Outcome(returns=(v, -v) if winner == 0 else (-v, v), winner=winner, reason=reason)
+    return MatReplay(game_number, states, decisions, moves, texts, idx, outcome, jac, plays, end=end, **info)
+
+
+def _check_next(mat: MatFile, n: int, winner: int, points: int, line: int) -> None:
+    """In a match, the next game's score line must be this game's score plus the points it won
+    (uncapped, as the match game counts them), and no game follows one that won the match."""
+    L = mat.match_length
+    if not L:
+        return
+    mg = mat.games[n - 1]
+    score = list(mg.scores)
+    score[winner] += points
+    if n >= len(mat.games):
+        return
+    nxt = mat.games[n]
+    if score[winner] >= L:
+        raise _err(f"game {n + 1}, line {nxt.line}", f"the match to {L} is over after game {n} "
+                                                     f"({score[0]}-{score[1]}), yet game {n + 1} follows")
+    if tuple(score) != nxt.scores:
+        raise _err(f"game {n + 1}, line {nxt.players_line}",
+                   f"the score {nxt.scores[0]}-{nxt.scores[1]} does not follow game {n}: "
+                   f"{mg.scores[0]}-{mg.scores[1]} and {_pts(points)} to the {('left', 'right')[winner]} "
+                   f"column make {score[0]}-{score[1]}")
