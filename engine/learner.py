@@ -53,7 +53,10 @@ class Learner(Protocol):
         """An engine Agent that plays greedily with the current weights (used for evaluation)."""
 
     def save_model(self, path: str) -> None:
-        """Write the playable model file that ``load_agent`` specs point at (e.g. ``td:model=PATH``)."""
+        """Write the playable model file that ``load_agent`` specs point at (e.g. ``td:model=PATH``).
+
+        A learner with worker processes also has ``close(now: bool)``, which the trainer calls when
+        a run ends (``now`` after an interrupt: the work in flight is dropped)."""
 
 
 @dataclass(frozen=True)

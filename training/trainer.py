@@ -224,7 +224,7 @@ class SelfPlayTrainer:
         self._started = time.perf_counter()
         last_ck_time = self._clock()
         summary: dict[str, Any] = {}
-        in_chunk = False
+        in_chunk = interrupted = False
         hold = _HeldInterrupts()
         with hold:
             try:
@@ -271,8 +271,12 @@ class SelfPlayTrainer:
                 if not in_chunk and self.checkpoint_games != self.games_played:
                     hold.holding = True
                     self.save()
+                interrupted = True
                 raise
             finally:
+                close = getattr(self.learner, "close", None)     # a learner's worker processes, if any
+                if close is not None:
+                    close(now=interrupted)
                 if bar is not None:
                     bar.close()
                 if self._writer is not None:

@@ -167,6 +167,11 @@ class BackgammonTDLearner:
         if self._fit is not None:
             self._fit.load_state_dict(state.get("optimizer"))
 
+    def close(self, now: bool = False) -> None:
+        """Stop the target workers of ``target=backup|rollout`` (the trainer calls it when a run ends)."""
+        if self._fit is not None:
+            self._fit.close(now)
+
     def make_agent(self):
         """The learner's current net as a 1-ply agent: the engine's one greedy path,
         ``SearchAgent(game, Greedy(game, make_evaluator(encoder, NumbaMLP(weights))))``."""

@@ -24,6 +24,10 @@ from . import kernels as K
 MAX_POSITIONS_PER_GAME = 512
 
 
+def _no_setup() -> None:
+    """The target workers need no set-up: each job carries its weights."""
+
+
 def _targets_job(kind: str, W: tuple, boards: np.ndarray, movers: np.ndarray, seeds: np.ndarray,
                  trials: int, truncate: int) -> np.ndarray:
     """One worker's share: the targets of its slice of positions."""
@@ -84,9 +88,9 @@ class SearchTargetFit:
             return self._ray_targets(W, boards, movers, seeds)
         if self.workers <= 1 or len(boards) < 2 * self.workers:
             return _targets_job(self.kind, W, boards, movers, seeds, *args)
-        if self._pool is None:
-            import multiprocessing as mp
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        if self._pool is None:       # the project's worker pool: exits with its parent, Ctrl-C left to it
+            from engine.workers import spawn_pool
+            self._pool = spawn_pool(self.workers, _no_setup)
         cuts = np.linspace(0, len(boards), self.workers + 1).astype(int)
         jobs = [self._pool.submit(_targets_job, self.kind, W, boards[a:b], movers[a:b], seeds[a:b], *args)
                 for a, b in zip(cuts[:-1], cuts[1:])]
@@ -165,9 +169,10 @@ class SearchTargetFit:
         self._net = self._opt = None
         self._pending_opt = state
 
-    def close(self) -> None:
+    def close(self, now: bool = False) -> None:
         if self._pool is not None:
-            self._pool.shutdown()
+            from engine.workers import close_pool
+            close_pool(self._pool, now)
             self._pool = None
         if self._ray_started:
             import ray
