@@ -292,3 +292,21 @@ def test_match_cube_decisions_are_the_match_equity_tables(match_run, analyst):
         assert abs(d.best_eq - best) < 1e-9 and abs(d.played_eq - mine) < 1e-9
         seen[s.phase] += 1
     assert seen[DECIDE] > 20
+
+
+def test_a_match_mat_file_gives_the_records_analysis(match_run, analyst):
+    recs = [json.loads(ln) for ln in open(os.path.join(match_run, "results.jsonl"))][1:]
+    jg, _ = analyse_file(os.path.join(match_run, "results.jsonl"), analyst)
+    compared = 0
+    for n, rec in enumerate(recs):
+        mg, what = analyse_file(os.path.join(match_run, f"game{rec['id']}.mat"), analyst)
+        assert what["match"] == 5 and what["kind"] == ".mat 5-point match"
+        assert all(ga.label.startswith("score ") for ga in mg) and mg[0].label.startswith("score 0-0")
+        ours = [(d.dice, d.played, d.forced, round(d.loss, 12)) for d in jg[n].decisions if d.kind == "checker"]
+        theirs = [(d.dice, d.played, d.forced, round(d.loss, 12)) for ga in mg for d in ga.decisions
+                  if d.kind == "checker"]
+        assert ours == theirs          # the per-match file: seat 0 in the left column, every game in order
+        assert [d.played for d in jg[n].decisions if d.kind == "cube"] == \
+            [d.played for ga in mg for d in ga.decisions if d.kind == "cube"]
+        compared += len(ours)
+    assert compared > 200
