@@ -1,4 +1,4 @@
-"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH][,egdb=auto|off|PATH]``.
+"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH]``.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
 ``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
@@ -6,6 +6,11 @@ written by ``engine.value.save_model`` (game ``checkers``, encoder ``checkers32_
 with one tanh output: the side to move's value in [-1, 1]); its weights are converted to the numba
 MLP that the alpha-beta search evaluates. ``td:model=PATH,ply=N[,time=S]`` reaches the same search
 through ``Checkers.make_search`` (``NetSearch`` below).
+``eval=ntuple:model=PATH`` is the pattern (n-tuple) network of ``games.checkers.patterns``: an
+``engine.ntuple`` model file (``.npz``, encoder ``checkers_cells5_v1``, written by ``tdplay train
+checkers --set eval=ntuple``), evaluated in the same search as ``round(1000 * tanh(sum of the active
+weights))``. That is the one way to name it: ``eval=td`` reads MLP files only, and points an ``.npz``
+to ``eval=ntuple``.
 
 ``egdb=auto`` (default) probes the project's endgame database (``games.checkers.egdb``, built by
 ``tdplay egdb checkers build --pieces 5``) from its default folder when one is built there (the
@@ -33,6 +38,7 @@ from engine.params import Spec, bind, split_items, typed_params
 from engine.search import Limits, SearchResult
 from games.checkers import egdb as egdb_mod
 from games.checkers.model import net_from_torch
+from games.checkers.patterns import PatternEval, load_patterns
 from games.checkers.search import MATE, CheckersAlphaBeta, Net
 
 LADDER = (2, 4, 6, 8)
@@ -44,6 +50,9 @@ def load_net(path: str) -> Net:
     from games.checkers.model import net_from_torch
     if not Path(path).is_file():
         raise TdplayError(f"checkers: model file {path!r} not found")
+    if str(path).endswith(".npz"):
+        raise TdplayError(f"checkers: {path!r} looks like a pattern (n-tuple) model; play it with "
+                          f"eval=ntuple:model={path}")
     net, _ = load_numba_model(path, game="checkers", encoder="checkers32_v1")
     return net_from_torch(net)
 
@@ -118,7 +127,7 @@ def egdb_source(egdb: str | None) -> tuple[str, int] | None:
 
 
 class AlphaBetaAgent:
-    def __init__(self, depth=None, time=None, nodes=None, net: Net | None = None, label="material",
+    def __init__(self, depth=None, time=None, nodes=None, net: Net | PatternEval | None = None, label="material",
                  egdb: str | None = "auto"):
         if depth is None and time is None and nodes is None:
             depth = 6
@@ -159,6 +168,11 @@ def _td_eval(model: str | None = None) -> str | None:
     return model
 
 
+def _ntuple_eval(model: str | None = None) -> str | None:
+    """What ``eval=ntuple:...`` may set: the model file."""
+    return model
+
+
 @typed_params("agent alphabeta")
 def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
                          eval: Spec | None = None, model: str | None = None, egdb: str = "auto"):
@@ -176,8 +190,15 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
         if not model_path:
             raise TdplayError("agent alphabeta: eval=td needs model=PATH (a .pt from engine.value.save_model)")
         net = load_net(model_path)
+    elif ev.kind == "ntuple":
+        model_path = bind(_ntuple_eval, ev.params, "agent alphabeta: eval=ntuple").get("model", model_path)
+        if not model_path:
+            raise TdplayError("agent alphabeta: eval=ntuple needs model=PATH (an .npz from "
+                              "tdplay train checkers --set eval=ntuple)")
+        net = load_patterns(model_path)
     elif ev.kind != "material" or ev.params:
-        raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material or td:model=PATH")
+        raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material, td:model=PATH "
+                          f"or ntuple:model=PATH")
     return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb)
 
 

@@ -34,6 +34,19 @@ Step size: ``alpha * 0.5 ** (games / alpha_halflife)`` (defaults 0.002 and 10,00
 weight 2.5 on it, the other hidden units small random; so self-play starts at heuristic strength and
 TD improves on it. ``init="random"`` starts from small random weights.
 
+Pattern evaluation (``--set eval=ntuple``): the same self-play games, searches and leaves learn the
+n-tuple network of ``games.checkers.patterns`` instead (``v = tanh(S)``, S the sum of the active
+weights, in the same side-to-move view). The steps record the leaf's 32 cells instead of its MLP
+features, and ``pattern_td_update`` applies the same offline TD(λ) rule: the λ-weighted errors come
+from ``lambda_errors`` (the MLP update's, ``training.td_core.lambda_weighted_errors``'s rule; games
+do not import ``training``, so both are tested equal to td_core's offline TD(λ)), and each active weight of step t moves by
+``alpha / F * G_t * sgn_t * (1 - v_t**2)``, the gradient of ``u_t = sgn_t tanh(S_t)`` split over the F
+features. ``init="material"`` writes the hand-written evaluation into the tables
+(``pattern_material_weights``: the sum is exactly ``evaluate_material / 250``), so the first games
+search as the material evaluation does and TD starts from heuristic strength; ``init="zero"`` starts
+from empty tables (every position worth 0). The model file is an ``engine.ntuple`` archive
+(``model.npz``, encoder ``checkers_cells5_v1``), played by ``alphabeta:...,eval=ntuple:model=PATH``.
+
 ``numba_td_update`` is tested equal to torch autograd on the same weights
 (``tests/test_checkers_learner.py``). Determinism: game i of ``play_episodes(n, seed)`` takes its
 opening and its numba RNG seed from ``np.random.default_rng(seed)``; everything else is a pure
@@ -50,6 +63,9 @@ from engine.game import TdplayError
 from engine.learner import EpisodeStats
 from games.checkers.kernels import CAP, gen_moves
 from games.checkers.model import net_from_torch  # noqa: F401  (here for older imports)
+from engine.ntuple import NTupleNetwork, nt_add_batch, nt_value, save_network, tuples_text
+from games.checkers import patterns
+from games.checkers.patterns import PatternEval, cells_into, unpack_layout
 from games.checkers.search import (BACK_B, BACK_W, CENTRE, MATE, MAXPLY, NET_SCALE, NFEAT, Net, encode_into,
                                    net_forward, search_kernel, zobrist)
 
@@ -58,12 +74,24 @@ ENCODER = "checkers32_v1"
 
 # ---- numba kernels --------------------------------------------------------------------------
 @njit(cache=True)
+def _record(eval_mode, b, w, k, t, quiet, quiet_limit, X, C, n):
+    """Write the learned-on position of step n: its MLP features into X[n] (eval mode 1) or its 32
+    pattern cells into C[n] (eval mode 2)."""
+    if eval_mode == 2:
+        cells_into(b, w, k, t, C[n])
+    else:
+        encode_into(b, w, k, t, quiet, quiet_limit, X[n])
+
+
+@njit(cache=True)
 def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, random_plies, seed,
                   max_plies, td_leaf, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers, history,
-                  X, sgn, ufix):
+                  X, sgn, ufix, eval_mode, C):
     """Play one self-play game from (b, w, k, t, quiet) with history ``hist0`` (zobrist hashes since
-    the last irreversible move, current last). Writes the learned-on steps into ``X`` (features),
-    ``sgn`` (+1/-1: u_t = sgn * V(X[t]); 0: u_t = ufix[t], no gradient).
+    the last irreversible move, current last) on evaluation ``eval_mode`` (1 the MLP, 2 the pattern
+    network; ``params``/``sizes`` as the search takes them). Writes the learned-on steps into ``X``
+    (MLP features) or ``C`` (pattern cells), ``sgn`` (+1/-1: u_t = sgn * V(step t); 0: u_t = ufix[t],
+    no gradient).
 
     Returns (steps, result for player 0, plies, reason, mismatches, nodes); reason 0 = no legal
     move, 1 = draw clock, 2 = threefold repetition, 3 = max_plies."""
@@ -79,7 +107,8 @@ def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, ra
     dpaths = np.empty((1, 1), np.int64)
     dlen = np.empty(1, np.int64)
     pv = np.zeros((MAXPLY + 2, 3), np.int64)
-    buf = np.zeros((2, max(sizes.max(), NFEAT)), np.float32)
+    buf = np.zeros((2, max(sizes.max() if eval_mode == 1 else 1, NFEAT)), np.float32)
+    layout = unpack_layout(eval_mode, sizes)
     n = 0
     plies = 0
     mism = 0
@@ -109,7 +138,7 @@ def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, ra
                 reason = 2
                 break
         if pending:                               # the afterstate is not terminal: learn on it
-            encode_into(b, w, k, t, quiet, quiet_limit, X[n])
+            _record(eval_mode, b, w, k, t, quiet, quiet_limit, X, C, n)
             sgn[n] = 1.0 if t == 0 else -1.0
             ufix[n] = 0.0
             n += 1
@@ -125,7 +154,7 @@ def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, ra
                 rh = hist[:nh]
             else:
                 rh = hist[nh - 1:nh]
-            idx, val, nodes, dd, pvl = search_kernel(b, w, k, t, quiet, rh, rules_wcdf, depth, 0, 0.0, 1,
+            idx, val, nodes, dd, pvl = search_kernel(b, w, k, t, quiet, rh, rules_wcdf, depth, 0, 0.0, eval_mode,
                                                      params, sizes, tt_key, tt_val, tt_depth, tt_flag,
                                                      tt_move, killers, history, pv)
             nodes_total += nodes
@@ -155,8 +184,11 @@ def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, ra
                             q += 1
                         pb, pw, pk = xb, xw, xk
                         ct = 1 - ct
-                    encode_into(pb, pw, pk, ct, q, quiet_limit, X[n])
-                    v = net_forward(X[n], params, sizes, buf)
+                    _record(eval_mode, pb, pw, pk, ct, q, quiet_limit, X, C, n)
+                    if eval_mode == 2:
+                        v = np.tanh(nt_value(params, layout, C[n]))
+                    else:
+                        v = net_forward(X[n], params, sizes, buf)
                     vroot = v if ct == t else -v
                     if abs(np.round(vroot * NET_SCALE) - val) > 1.0:
                         mism += 1
@@ -187,6 +219,22 @@ def selfplay_game(params, sizes, depth, b, w, k, t, quiet, hist0, rules_wcdf, ra
         nh += 1
         plies += 1
     return n, result, plies, reason, mism, nodes_total
+
+
+@njit(cache=True)
+def lambda_errors(u, lam, out):
+    """``out[t] = Σ_{j>=t} λ^{j-t} (u[j+1] - u[j])`` for the n = len(u) - 1 steps, backwards as
+    ``out[t] = d_t + λ out[t+1]``; returns Σ |d_t|. The rule of ``training.td_core.lambda_weighted_errors``
+    (games do not import ``training``: both updates here are tested equal to td_core's offline TD(λ))."""
+    n = u.shape[0] - 1
+    acc = 0.0
+    tot = 0.0
+    for t in range(n - 1, -1, -1):
+        d = u[t + 1] - u[t]
+        tot += abs(d)
+        acc = d + lam * acc
+        out[t] = acc
+    return tot
 
 
 @njit(cache=True)
@@ -221,12 +269,10 @@ def numba_td_update(params, sizes, X, sgn, ufix, n, result, lam, alpha):
         u[s] = sgn[s] * vs[s]
     u[n] = result
     grad = np.zeros(params.shape[0], np.float64)
-    G = 0.0
-    tot = 0.0
+    coeff = np.zeros(max(n, 1), np.float64)
+    tot = lambda_errors(u, lam, coeff)
     for s in range(n - 1, -1, -1):
-        d = u[s + 1] - u[s]
-        tot += abs(d)
-        G = d + lam * G
+        G = coeff[s]
         if sgn[s] == 0.0 or G == 0.0:
             continue
         c = G * sgn[s] * (1.0 - vs[s] * vs[s])
@@ -247,6 +293,35 @@ def numba_td_update(params, sizes, X, sgn, ufix, n, result, lam, alpha):
     return tot
 
 
+@njit(cache=True)
+def pattern_td_update(params, sizes, C, sgn, ufix, n, result, lam, alpha):
+    """Offline TD(λ) on the pattern network (``v = tanh(S)``, S the sum of the F active weights): with
+    u_t = sgn_t v_t (or ufix[t] where sgn_t = 0) and u_n = result, the λ-weighted errors G_t
+    (``lambda_errors``, as in the MLP's update) give every active weight of step t the step
+    ``alpha / F * G_t * sgn_t * (1 - v_t**2)`` (the gradient of u_t, split over the F features as
+    ``engine.ntuple`` steps are; added in float32, step by step, by ``engine.ntuple.nt_add_batch``).
+    The values are all read before the first step (weights fixed during the game). Returns Σ |d_t|."""
+    L = unpack_layout(2, sizes)
+    F = L[0].shape[0]
+    u = np.zeros(n + 1, np.float64)
+    vs = np.zeros(max(n, 1), np.float64)
+    for s in range(n):
+        if sgn[s] == 0.0:
+            u[s] = ufix[s]
+        else:
+            vs[s] = np.tanh(nt_value(params, L, C[s]))
+            u[s] = sgn[s] * vs[s]
+    u[n] = result
+    coeff = np.zeros(max(n, 1), np.float64)
+    tot = lambda_errors(u, lam, coeff)
+    steps = np.zeros(max(n, 1), np.float64)
+    for s in range(n):
+        if sgn[s] != 0.0:
+            steps[s] = alpha / F * coeff[s] * sgn[s] * (1.0 - vs[s] * vs[s])
+    nt_add_batch(params, L, C[:n], steps[:n])
+    return tot
+
+
 # ---- weights ----------------------------------------------------------------------------------
 def material_coefficients() -> np.ndarray:
     """The linear weights on checkers32_v1 features that reproduce ``search.evaluate_material``."""
@@ -259,6 +334,40 @@ def material_coefficients() -> np.ndarray:
         c[64 + i] = -(100 + (8 if BACK_W & bit else 0) + centre + 2 * (7 - (i >> 2)))
         c[96 + i] = -(150 + centre)
     return c
+
+
+PATTERN_SCALE = 250.0       # the pattern network's material start: v = tanh(material / PATTERN_SCALE)
+
+
+def pattern_material_weights(tuples: list[list[int]] | None = None, scale: float = PATTERN_SCALE) -> NTupleNetwork:
+    """A pattern network whose active weights sum to ``evaluate_material / scale`` on every position.
+
+    The hand-written evaluation is linear in the cells (``material_coefficients``: one coefficient per
+    cell and value in the side-to-move view), so each cell's term is written into the table of the
+    first tuple that holds the cell (every cell is in some tuple); then ``tanh`` of the sum is a
+    monotone function of the material score and the first self-play games search as the material
+    evaluation does (up to ties made by rounding to 1/1000). A cell no tuple holds is refused."""
+    tuples = patterns.DEFAULT_TUPLES if tuples is None else tuples
+    net = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, tuples)
+    c = material_coefficients() / scale
+    coef = np.zeros((patterns.N_CELLS, patterns.N_VALUES))    # value 1..4 = own man, own king, opp man, opp king
+    for v in range(1, 5):
+        coef[:, v] = c[32 * (v - 1):32 * v]
+    owner = {}
+    for p, tup in enumerate(net.tuples):
+        for cell in tup:
+            owner.setdefault(cell, p)
+    if len(owner) != patterns.N_CELLS:
+        raise TdplayError("checkers patterns: the tuples must cover all 32 cells for the material start")
+    nv = patterns.N_VALUES
+    for p, (tup, base) in enumerate(zip(net.tuples, net.offsets)):
+        idx = np.arange(nv ** len(tup))
+        table = np.zeros(idx.shape[0])
+        for i, cell in enumerate(tup):
+            if owner[cell] == p:
+                table += coef[cell][(idx // nv ** i) % nv]
+        net.weights[base:base + idx.shape[0]] = table.astype(np.float32)
+    return net
 
 
 def initial_weights(hidden: int, init: str, seed: int) -> list[np.ndarray]:
@@ -295,12 +404,16 @@ class CheckersTDLearner:
     encoder_name = ENCODER
     model_suffix = ".pt"
 
-    def __init__(self, game=None, hidden: int = 32, depth: int = 4, alpha: float = 0.002, lam: float = 0.7,
+    def __init__(self, game=None, hidden: int = 32, depth: int = 4, alpha: float | None = None, lam: float = 0.7,
                  td_leaf: bool = True, random_plies: int = 1, max_abs_score: int = 30, max_plies: int = 300,
                  init: str = "material", init_seed: int = 0, alpha_halflife: float = 10_000.0,
-                 eval_depth: int = 2, tt_bits: int = 16):
+                 eval_depth: int = 2, tt_bits: int = 16, eval: str = "mlp"):
         from games.checkers import Checkers
         from games.checkers.openings import load_openings
+        if eval not in ALPHA_DEFAULTS:
+            raise TdplayError(f"checkers learner: eval must be 'mlp' or 'ntuple', got {eval!r}")
+        self.eval = str(eval)
+        alpha = ALPHA_DEFAULTS[self.eval] if alpha is None else alpha
         if hidden < 1 or depth < 1 or alpha <= 0 or not 0 <= lam <= 1 or random_plies < 0 or max_plies < 1:
             raise TdplayError("checkers learner: need hidden >= 1, depth >= 1, alpha > 0, 0 <= lam <= 1, "
                               "random_plies >= 0, max_plies >= 1")
@@ -311,7 +424,20 @@ class CheckersTDLearner:
         self.td_leaf, self.random_plies, self.max_abs_score = bool(td_leaf), int(random_plies), int(max_abs_score)
         self.max_plies, self.init, self.init_seed = int(max_plies), str(init), int(init_seed)
         self.alpha_halflife, self.eval_depth, self.tt_bits = float(alpha_halflife), int(eval_depth), int(tt_bits)
-        self.params, self.sizes = _flat(initial_weights(self.hidden, self.init, self.init_seed))
+        if self.eval == "ntuple":
+            if self.init == "material":
+                start = pattern_material_weights()
+            elif self.init == "zero":
+                start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, patterns.DEFAULT_TUPLES)
+            else:
+                raise TdplayError(f"checkers learner: with eval=ntuple init must be 'material' or 'zero', "
+                                  f"got {self.init!r}")
+            self._tuples = start.tuples
+            self.params, self.sizes = start.weights, patterns.pack_layout(start)
+            self.encoder_name, self.model_suffix, self.eval_mode = patterns.ENCODER, ".npz", 2
+        else:
+            self.params, self.sizes = _flat(initial_weights(self.hidden, self.init, self.init_seed))
+            self.eval_mode = 1
         self.games = 0
         self.wcdf = self.game.rules == "wcdf"
         # opening start positions (b, w, k, t, quiet, zobrist history)
@@ -328,7 +454,9 @@ class CheckersTDLearner:
                     np.zeros(n, np.int16)]
         self._killers = np.zeros((MAXPLY + 2, 2), np.int64)
         self._history = np.zeros((2, 32 * 32), np.int64)
-        self._X = np.zeros((self.max_plies + 2, NFEAT), np.float32)
+        rows = self.max_plies + 2
+        self._X = np.zeros((rows if self.eval_mode == 1 else 1, NFEAT), np.float32)
+        self._C = np.zeros((rows if self.eval_mode == 2 else 1, patterns.N_CELLS), np.int8)
         self._sgn = np.zeros(self.max_plies + 2, np.float32)
         self._ufix = np.zeros(self.max_plies + 2, np.float32)
 
@@ -338,14 +466,20 @@ class CheckersTDLearner:
         return self.alpha0
 
     def config(self) -> dict[str, Any]:
-        return {"game": "checkers", "rules": self.game.rules, "encoder": ENCODER, "hidden": self.hidden,
-                "depth": self.depth, "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
+        if self.eval == "ntuple":
+            shape = {"eval": "ntuple", "encoder": patterns.ENCODER, "tuples": tuples_text(self._tuples)}
+        else:
+            shape = {"eval": "mlp", "encoder": ENCODER, "hidden": self.hidden}
+        return {"game": "checkers", "rules": self.game.rules, **shape, "depth": self.depth, "alpha": self.alpha0, "alpha_halflife": self.alpha_halflife,
                 "lam": self.lam, "td_leaf": self.td_leaf, "random_plies": self.random_plies,
                 "max_abs_score": self.max_abs_score, "max_plies": self.max_plies, "init": self.init,
                 "init_seed": self.init_seed, "eval_depth": self.eval_depth, "tt_bits": self.tt_bits,
                 "update": "offline TD(lambda) at the end of each game"}
 
     def weights(self) -> list[np.ndarray]:
+        """The MLP's layers [W0, b0, W1, b1] (eval=mlp)."""
+        if self.eval != "mlp":
+            raise TdplayError("checkers learner: weights() is the MLP's; eval=ntuple has pattern_network()")
         H, D = self.hidden, NFEAT
         p = self.params
         return [p[:H * D].reshape(H, D).copy(), p[H * D:H * D + H].copy(),
@@ -366,10 +500,15 @@ class CheckersTDLearner:
             ns, res, plies, reason, mm, nd = selfplay_game(
                 self.params, self.sizes, self.depth, b, w, k, t, q, hist, self.wcdf, self.random_plies, gseed,
                 self.max_plies, self.td_leaf, *self._tt, self._killers, self._history, self._X, self._sgn,
-                self._ufix)
-            tot_d += numba_td_update(self.params, self.sizes, self._X, self._sgn, self._ufix, ns, res,
-                                     self.lam, self.alpha())
+                self._ufix, self.eval_mode, self._C)
+            if self.eval_mode == 2:
+                tot_d += pattern_td_update(self.params, self.sizes, self._C, self._sgn, self._ufix, ns, res,
+                                           self.lam, self.alpha())
+            else:
+                tot_d += numba_td_update(self.params, self.sizes, self._X, self._sgn, self._ufix, ns, res,
+                                         self.lam, self.alpha())
             self.games += 1
+            self.last_game = (int(ns), float(res))      # the last game's steps and result (tests read its buffers)
             returns[i], lengths[i] = res, plies + 3
             reasons[reason] += 1
             steps += ns
@@ -392,7 +531,14 @@ class CheckersTDLearner:
         self.params = np.ascontiguousarray(p.copy())
         self.games = int(state["games"])
 
-    def net(self) -> Net:
+    def pattern_network(self) -> NTupleNetwork:
+        """A copy of the pattern network (eval=ntuple) as ``engine.ntuple`` holds it."""
+        return NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, self._tuples, weights=self.params.copy())
+
+    def net(self) -> Net | PatternEval:
+        """The current evaluation as the search takes it (a copy of the weights)."""
+        if self.eval == "ntuple":
+            return PatternEval(self.pattern_network())
         return Net(self.weights())
 
     def make_agent(self):
@@ -402,6 +548,11 @@ class CheckersTDLearner:
         return a
 
     def save_model(self, path: str) -> None:
+        """eval=mlp: an ``engine.value`` .pt; eval=ntuple: an ``engine.ntuple`` .npz (``eval=ntuple:model=``)."""
+        if self.eval == "ntuple":
+            save_network(path, self.pattern_network(), game="checkers", encoder=patterns.ENCODER,
+                         config=self.config(), extra={"games": int(self.games)})
+            return
         from engine.value import save_model
         save_model(path, torch_net(self.weights()), game="checkers", encoder=ENCODER,
                    meta={"learner": self.config(), "games": int(self.games)})
@@ -413,6 +564,10 @@ def _flat(weights: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(p.astype(np.float32)), s
 
 
+# the step size's default for each evaluation (``alpha`` unset): the MLP's weights; the pattern
+# network's, as the step on the active weights' sum (each of the F weights moves by alpha / F)
+ALPHA_DEFAULTS = {"mlp": 0.002, "ntuple": 0.1}
+
 # the shipped model's run (models/checkers/MODEL.md): 15,000 games, ~25 min on one contended core
 TRAIN_DEFAULTS = {"games": 15_000, "chunk": 100, "checkpoint_every": 1_000, "eval_every": 5_000,
                   "eval_games": 100, "eval_opponent": "alphabeta:depth=2"}
@@ -422,19 +577,20 @@ def make_learner(game, **settings: str) -> tuple[CheckersTDLearner, dict[str, An
     """``tdplay train checkers`` entry point: the learner with ``--set`` overrides, and run defaults.
 
     Settings (``--set KEY=VALUE``; the keyword arguments of ``CheckersTDLearner``):
-        hidden: hidden units of the 134-H-1 tanh net
+        hidden: hidden units of the 134-H-1 tanh net (eval=mlp)
         depth: alpha-beta depth of every self-play move
-        alpha: initial step size; it halves every alpha_halflife games
+        alpha: initial step size, halving every alpha_halflife games (unset: 0.002 for mlp, 0.1 for ntuple)
         lam: lambda of the end-of-game TD(lambda) / TD-Leaf(lambda) update
         td_leaf: learn on the principal-variation leaves of the searches (false: on the afterstates played)
         random_plies: uniformly random plies played after the three-move opening
         max_abs_score: use the openings whose stored search score is at most this (in absolute value)
         max_plies: a self-play game reaching this many plies is a draw
-        init: initial net: material (a copy of the hand-written evaluation) or random
+        init: initial net: material (a copy of the hand-written evaluation), or random (mlp) / zero (ntuple)
         init_seed: seed of the initial random weights
         alpha_halflife: games over which the step size halves
         eval_depth: alpha-beta depth of the learner in the periodic evaluation
         tt_bits: the self-play search's transposition table holds 2**tt_bits entries
+        eval: the evaluation learned: mlp (the 134-H-1 tanh net, model.pt) or ntuple (the pattern network, model.npz)
 
     example: tdplay train checkers --games 2000 --set depth=2 --out runs/checkers --eval-every 500
     """

@@ -18,7 +18,12 @@
   is played from it alone (``search_kernel_egdb``). Without one the search is unchanged.
 
 Values are integers from the side to move's view: ``evaluate_material`` units (a man = 100), or
-``round(1000 * net)`` for the MLP; a win in ``p`` plies is ``MATE - p``.
+``round(1000 * net)`` for the MLP and the pattern network; a win in ``p`` plies is ``MATE - p``.
+
+Evaluations (``eval_mode``, with the kernels' ``params``/``sizes`` arguments): 0 the material
+evaluation (``params``/``sizes`` unused), 1 the MLP below (``params`` its flat weights, ``sizes`` its
+layer sizes), 2 an n-tuple pattern network (``games.checkers.patterns``: ``params`` its float32
+tables, ``sizes`` its ``engine.ntuple`` layout packed by ``patterns.pack_layout``).
 
 MLP evaluation hook: ``Net(weights)`` with weights ``[W0, b0, W1, b1, ...]`` (torch layout: ``W`` has
 shape (out, in), ``y = W x + b``), tanh on every hidden layer and tanh on the single output, read on
@@ -37,6 +42,7 @@ from engine.search import Limits, SearchResult
 from games.checkers import kernels as bb
 from games.checkers.egdb import CODE_BASE, CODE_DRAW, probe_code
 from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
+from games.checkers.patterns import N_CELLS, pattern_value, unpack_layout
 
 MATE = 30000
 INF = 32000
@@ -176,9 +182,11 @@ def _now():
 
 
 @njit(cache=True)
-def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf):
+def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf, layout, board):
     if eval_mode == 0:
         return evaluate_material(b, w, k, t)
+    if eval_mode == 2:
+        return np.int64(np.round(pattern_value(b, w, k, t, params, layout, board) * NET_SCALE))
     encode_into(b, w, k, t, quiet, quiet_limit, feat)
     v = net_forward(feat, params, sizes, buf)
     return np.int64(np.round(v * NET_SCALE))
@@ -267,7 +275,9 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     dummy_paths = np.empty((1, 1), np.int64)
     dummy_len = np.empty(1, np.int64)
     feat = np.zeros(NFEAT, np.float32)
-    buf = np.zeros((2, max(sizes.max(), NFEAT)), np.float32)
+    buf = np.zeros((2, max(sizes.max() if eval_mode == 1 else 1, NFEAT)), np.float32)
+    layout = unpack_layout(eval_mode, sizes)
+    board = np.zeros(N_CELLS, np.int8)
 
     t_start = _now() if time_limit > 0 else 0.0     # the clock is Python (objmode): only when timed
     nodes = np.int64(0)
@@ -391,7 +401,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     elif rules_wcdf and cq >= quiet_limit:
                         ret = 0
                     else:
-                        ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf)
+                        ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
+                                        layout, board)
                     mode = 2
                     continue
                 if ply == 0:
@@ -408,7 +419,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     mode = 2
                     continue
                 if ply >= MAXPLY - 1:
-                    ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf)
+                    ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
+                                    layout, board)
                     mode = 2
                     continue
                 # move ordering scores
@@ -583,6 +595,8 @@ def flatten_weights(weights) -> tuple[np.ndarray, np.ndarray]:
 class Net:
     """A small tanh MLP on checkers32_v1 features, evaluated in numba (see the module docstring)."""
 
+    eval_mode = 1
+
     def __init__(self, weights):
         self.params, self.sizes = flatten_weights(weights)
         if self.sizes[0] != NFEAT:
@@ -602,8 +616,8 @@ class Net:
 
 
 class CheckersAlphaBeta:
-    """The numba alpha-beta with the shape of ``engine.search.Search``: built from a ``Net`` (None:
-    the material evaluation) and ``Limits(depth, nodes, time)``, ``search(state) -> SearchResult``;
+    """The numba alpha-beta with the shape of ``engine.search.Search``: built from a ``Net`` or a
+    ``patterns.PatternEval`` (anything with ``eval_mode``, ``params``, ``sizes``; None: the material evaluation) and ``Limits(depth, nodes, time)``, ``search(state) -> SearchResult``;
     it holds the transposition table and history between calls, ``reset()`` clears them.
 
     ``result.value`` is the kernel's integer score from the side to move's view (material units or
@@ -652,7 +666,7 @@ class CheckersAlphaBeta:
         if self.net is None:
             mode, params, sizes = 0, np.zeros(1, np.float32), np.ones(2, np.int64)
         else:
-            mode, params, sizes = 1, self.net.params, self.net.sizes
+            mode, params, sizes = self.net.eval_mode, self.net.params, self.net.sizes
         pv = np.zeros((MAXPLY + 2, 3), np.int64)
         self.killers[:] = 0
         t0 = time.perf_counter()

@@ -27,9 +27,13 @@ def warmup(game) -> None:
     net.evaluate(game.encoder().encode(states[:2]))
     from games.checkers import egdb
     tiny = egdb.tables_of(egdb.build(2, out=""))                     # the search with a database
-    for evaluation in (None, net):                                   # material and td evaluations
+    from games.checkers.patterns import PatternEval
+    pattern = PatternEval.random(0.01, tuples=[[0, 1], [2, 3]])     # the pattern evaluation's kernels
+    pattern.value(s)
+    for evaluation in (None, net, pattern):                          # material, td and ntuple evaluations
         CheckersAlphaBeta(evaluation, Limits(depth=2), tt_bits=8, game=game).search(s)
         CheckersAlphaBeta(evaluation, Limits(depth=None, time=0.01), tt_bits=8, game=game).search(s)
         CheckersAlphaBeta(evaluation, Limits(depth=2), tt_bits=8, game=game, egdb=tiny).search(s)
     NetSearch(game, net, depth=2).analyse(s, top=1)                  # play's hint
     CheckersTDLearner(game, hidden=4, depth=1, tt_bits=8, max_plies=40).play_episodes(1, 0)
+    CheckersTDLearner(game, depth=1, tt_bits=8, max_plies=40, eval="ntuple", init="zero").play_episodes(1, 0)
