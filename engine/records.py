@@ -67,7 +67,7 @@ def replay(game: Game, rec: dict[str, Any]) -> Replay:
         if k == len(moves):
             break
         m = game.parse_move(s, moves[k])
-        nxt = game.afterstate(s, m)
+        nxt = game.afterstate(s, m, check=False)     # parse_move returns legal moves only (the protocol)
         rp.steps.append(Step(p, s, nxt, moves[k], m))
         s = nxt
         k += 1
