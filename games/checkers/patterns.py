@@ -29,6 +29,12 @@ Inside the search the layout (``engine.ntuple`` cells, pows, bases) travels pack
 for the three evaluations. Model files are ``engine.ntuple.save_network`` archives (format
 ``tdplay-ntuple-net``, game ``checkers``, encoder ``checkers_cells5_v1``), read by
 ``alphabeta:...,eval=ntuple:model=PATH``.
+
+First measurement (one contended core): ``tdplay train checkers --set eval=ntuple --set depth=6
+--games 5000`` took 346 s (14.4 games/s); at 0.1 s a move on the ACF deck (156 games, both colours)
+that model scored 64.7% +- 6.3 against the shipped MLP (``eval=td:model=models/checkers/model.pt``)
+and 74.4% +- 5.1 (156 games) against the material evaluation (``alphabeta:time=0.1``). In the bench's searches the
+pattern network runs at about 0.8 of the material evaluation's nodes/s, the MLP at about 0.2.
 """
 from __future__ import annotations
 
@@ -41,7 +47,7 @@ from numba import njit
 
 from engine.game import TdplayError
 from engine.ntuple import NTupleNetwork, load_network, nt_value
-from games.checkers.kernels import lsb_index, reverse32
+from games.checkers.kernels import reverse32
 
 ENCODER = "checkers_cells5_v1"
 N_CELLS = 32
@@ -71,18 +77,9 @@ def cells_into(b, w, k, t, out):
         own, opp, kk = b, w, k
     else:
         own, opp, kk = reverse32(w), reverse32(b), reverse32(k)
-    for i in range(N_CELLS):
-        out[i] = 0
-    x = own
-    while x:
-        i = lsb_index(x)
-        out[i] = 2 if (kk >> i) & 1 else 1
-        x &= x - 1
-    x = opp
-    while x:
-        i = lsb_index(x)
-        out[i] = 4 if (kk >> i) & 1 else 3
-        x &= x - 1
+    for i in range(N_CELLS):         # branch-free: own (1 + king), opponent (3 + king), else 0
+        kb = (kk >> i) & 1
+        out[i] = ((own >> i) & 1) * (1 + kb) + ((opp >> i) & 1) * (3 + kb)
 
 
 @njit(cache=True)
