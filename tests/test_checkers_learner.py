@@ -145,8 +145,15 @@ def test_one_model_format(tmp_path):
         load_agent(G, f"alphabeta:depth=2,eval=td:model={tmp_path / 'missing.pt'}")
 
 
-def test_trainer_run_and_resume(tmp_path):
+@pytest.mark.parametrize("evaluation, model_file", [("mlp", "model.pt"), ("ntuple", "model.npz")])
+def test_trainer_run_and_resume(tmp_path, evaluation, model_file):
+    """Both evaluations' learners through the one trainer: a run cut at a checkpoint and resumed ends
+    with the uninterrupted run's weights."""
     from training.trainer import SelfPlayTrainer, TrainConfig
+
+    def _small(**kw):
+        kw = dict(eval="ntuple", **kw) if evaluation == "ntuple" else dict(hidden=6, **kw)
+        return CheckersTDLearner(G, depth=2, max_plies=120, **kw)
     outs = []
     for name, games in (("a", 4), ("b", 2)):
         learner = _small()
@@ -159,7 +166,7 @@ def test_trainer_run_and_resume(tmp_path):
                       tensorboard=False, progress=False)
     SelfPlayTrainer(G, resumed, cfg).run(resume=True)
     np.testing.assert_array_equal(outs[0].params, resumed.params)
-    assert (tmp_path / "a" / "model.pt").exists()
+    assert (tmp_path / "a" / model_file).exists() and (tmp_path / "a" / "checkpoint.pt").exists()
 
 
 def test_match_openings_and_the_trainers_evaluation_on_the_deck(tmp_path):

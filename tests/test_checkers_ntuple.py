@@ -156,20 +156,3 @@ def test_model_file_through_the_agent_spec(tmp_path):
         load_agent(G, f"alphabeta:depth=2,eval=ntuple:model={tmp_path / 'missing.npz'}")
     with pytest.raises(TdplayError):
         load_agent(G, "alphabeta:depth=2,eval=ntuple")
-
-
-def test_trainer_run_and_resume(tmp_path):
-    from training.trainer import SelfPlayTrainer, TrainConfig
-    outs = []
-    for name, games in (("a", 4), ("b", 2)):
-        learner = _small()
-        cfg = TrainConfig(games=games, chunk=2, checkpoint_every=2, out=str(tmp_path / name), seed=3,
-                          tensorboard=False, progress=False)
-        SelfPlayTrainer(G, learner, cfg).run()
-        outs.append(learner)
-    resumed = _small()
-    cfg = TrainConfig(games=4, chunk=2, checkpoint_every=2, out=str(tmp_path / "b"), seed=3,
-                      tensorboard=False, progress=False)
-    SelfPlayTrainer(G, resumed, cfg).run(resume=True)
-    np.testing.assert_array_equal(outs[0].params, resumed.params)
-    assert (tmp_path / "a" / "model.npz").exists() and (tmp_path / "a" / "checkpoint.pt").exists()
