@@ -1,7 +1,7 @@
 """Checkers pattern (n-tuple) evaluation: numba cells and value == the square-by-square reference on
 random games (both sides to move), the search's leaf value, the material start, one game's TD-Leaf
 update == a slow reference update, the model file through ``eval=ntuple:model=``, determinism and
-the trainer's checkpoint/resume."""
+the trainer's checkpoint/resume (in tests/test_checkers_learner.py, for both evaluations)."""
 from __future__ import annotations
 
 import math
