@@ -445,3 +445,13 @@ def test_three_ply_cube_chances_average_the_two_ply_plays_backups(g, net_heads):
             want += p * backup(State(best.board, 1 - roller, None))
         d = agent.decision(s)
         assert d.p == pytest.approx(on_roll_heads(want, roller)[0], abs=1e-5)
+
+
+def test_terminal_match_hint_values_are_match_winning_chances():
+    """In ``tdplay play backgammon:match=N`` the checker-play hint is score-aware and says so."""
+    tdplay = os.path.join(os.path.dirname(sys.executable), "tdplay")
+    r = subprocess.run([tdplay, "play", "backgammon:match=3", "--seed", "1", "--agent", f"td:model={MODEL},ply=1"],
+                       input="roll\nhint\nquit\n", capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "top plays (your match-winning chance at this score, normalised: +1 = a single win" in r.stdout
+    assert "match stopped (quit)" in r.stdout and "Traceback" not in r.stderr
