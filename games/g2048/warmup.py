@@ -3,7 +3,9 @@
 The n-tuple kernels take the network's layout as a runtime argument (the preset networks, such as
 4x6patt, are chosen inside the compiled code), so a small network compiles the same code the
 shipped one runs. Each call takes the path a command takes (``play``, ``hint``, ``train`` with its
-TD(0), TC, TD(lambda) and backward variants, ``bench``), with the same argument types.
+TD(0), TC, TD(lambda) and backward variants, ``bench``), with the same argument types; the
+multi-stage (``stages=``) learners and search and a preset network's (``sj2014_4``) own kernels are
+compiled here too, so that neither a first training run nor the test suite pays for them.
 """
 from __future__ import annotations
 
@@ -28,6 +30,13 @@ def warmup(game) -> None:
         learner = NTupleLearner("0123 4567", **kw)
         learner.play_episodes(2, 0)
     net = learner.net
+    # multi-stage weights (--set stages=...): their own kernels, for each learner variant and the search
+    for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
+        staged = NTupleLearner("0123 4567", stages="256,512", **kw)
+        staged.play_episodes(2, 0)
+    # a preset network's own kernels (the preset is picked inside them): TD(0), TC and backward TC
+    for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
+        NTupleLearner("sj2014_4", **kw).play_episodes(1, 0)
     # bench (b): the TD(0) kernel as it was before its optimisation
     one = np.zeros(1, np.float32)
     sc, ln, mx = (np.zeros(2, np.int64) for _ in range(3))
@@ -37,6 +46,8 @@ def warmup(game) -> None:
         ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=8)
         ex.scores(s.board)
     NTupleExpectimax(net, Limits(depth=1), cache_bits=8).play(1, 0)    # bench --scores
+    for ply in (1, 2, 3):                                            # a multi-stage net's search
+        NTupleExpectimax(staged.net, Limits(depth=ply), cache_bits=8).scores(s.board)
     for agent in (NTupleAgent(net, ply=2, cache_bits=8), HeuristicAgent()):
         agent.reset(game, 0, rng)
         agent.act(s)
