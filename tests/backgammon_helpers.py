@@ -1,12 +1,18 @@
 """Shared helpers for the backgammon tests (positions from random games, self-play and random boards)."""
 from __future__ import annotations
 
+import os
+import shutil
+
 import numpy as np
 
 from games.backgammon import Backgammon
 from games.backgammon.game import rows_of
 
 G = Backgammon()
+
+# the GNU Backgammon program (Debian installs it in /usr/games), for the slow checks against it
+GNUBG = shutil.which("gnubg") or ("/usr/games/gnubg" if os.path.exists("/usr/games/gnubg") else None)
 
 
 def pos(me: dict, opp: dict, dice=(3, 1), turn: int = 0):

@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-import shutil
 import subprocess
 
 import numpy as np
@@ -21,10 +20,10 @@ import pytest
 
 from engine.game import CHANCE, TERMINAL
 from engine.registry import load_game
+from backgammon_helpers import GNUBG
 from games.backgammon.matchid import decode_match_id
 
 DATA = os.path.join(os.path.dirname(__file__), "data", "backgammon", "gnubg_ids.txt")
-GNUBG = shutil.which("gnubg") or ("/usr/games/gnubg" if os.path.exists("/usr/games/gnubg") else None)
 
 
 def _pairs() -> list[tuple[str, str]]:

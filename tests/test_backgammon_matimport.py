@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 
@@ -519,7 +518,7 @@ def test_match_rules_are_the_files():
 # ------------------------------------------------------------------------------------------------
 # this project's .mat files read by the real GNU Backgammon (import mat, export match mat)
 # ------------------------------------------------------------------------------------------------
-GNUBG = shutil.which("gnubg") or ("/usr/games/gnubg" if os.path.exists("/usr/games/gnubg") else None)
+from backgammon_helpers import GNUBG  # noqa: E402
 
 
 def _cells(g):
