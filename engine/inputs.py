@@ -59,6 +59,17 @@ def seconds(positive: bool = False) -> Callable[[str], float]:
     return conv
 
 
+def positive_number(text: str) -> float:
+    """An argparse type: a finite number > 0 (a step, a scale)."""
+    value = float(text)
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return value
+
+
+positive_number.__name__ = "float"
+
+
 def side(*names: Sequence[str]) -> Callable[[str], int]:
     """An argparse type for the human's side: ``0``, ``1`` ... or one of each seat's names
     (``side(("black", "b"), ("white", "w"))`` reads ``white`` and ``W`` as 1)."""

@@ -18,7 +18,7 @@ from typing import Callable
 
 from engine.commands import Services
 from engine.game import TdplayError
-from engine.inputs import COUNT, SEED, Parser, at_least, out_file
+from engine.inputs import COUNT, SEED, Parser, at_least, out_file, positive_number
 
 
 def _parser(prog: str, description: str) -> argparse.ArgumentParser:
@@ -101,22 +101,28 @@ def cmd_bench(argv: list[str], services: Services) -> int:
 
 
 def cmd_convert(argv: list[str]) -> int:
+    from games.g2048.model import DTYPES
     ap = _parser("tdplay convert 2048", "Convert an n-tuple net between tdplay's .npz model and TDL2048's .w weight\n"
                  "file (either way, by OUT's extension; the weights are copied exactly, float32). A .w file also\n"
                  "plays as it is: ntuple:model=FILE.w.\n\n"
                  "examples:\n  tdplay convert 2048 models/2048/model.npz runs/model.w\n"
                  "  tdplay convert 2048 runs/model.w runs/model.npz\n"
-                 "  tdplay convert 2048 runs/2048/model.npz runs/2048/shipped.npz --dtype sparse16")
+                 "  tdplay convert 2048 runs/2048/model.npz runs/2048/shipped.npz --dtype sparse16\n"
+                 "  tdplay convert 2048 runs/2048ms/model.npz models/2048/model.npz --dtype packed --step 4")
     ap.add_argument("model", help="a tdplay .npz model or a TDL2048 .w file")
     ap.add_argument("out", type=out_file, help="the file to write: .w for TDL2048, .npz for tdplay")
-    ap.add_argument("--dtype", choices=("float32", "float16", "sparse16"), default="float32",
-                    help="a .npz's weights: float32 (exact, the default), float16, or sparse16 (only the weights "
-                         "training touched, float16, compressed: how shipped models are stored)")
-    ap.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; conversion is exact")
+    ap.add_argument("--dtype", choices=DTYPES, default="float32",
+                    help="a .npz's weights: float32 (exact, the default), float16, sparse16 (only the weights "
+                         "training touched, float16, compressed), or packed (rounded to multiples of --step, "
+                         "later stages as differences: how the multi-stage shipped model is stored)")
+    ap.add_argument("--step", type=positive_number, default=1.0,
+                    help="packed: the rounding step in points of score (default 1; a weight moves by at most "
+                         "half of it)")
+    ap.add_argument("--seed", type=SEED, default=0, help="accepted like every tdplay command; conversion is deterministic")
     args = ap.parse_args(argv)
     try:
         from games.g2048.model import convert_model
-        net = convert_model(args.model, args.out, dtype=args.dtype)
+        net = convert_model(args.model, args.out, dtype=args.dtype, step=args.step)
         print(f"{args.model} -> {args.out}: {len(net.patterns)} tuples ({net.pattern_string}), {net.size:,} weights")
     except TdplayError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -10,6 +10,13 @@ A model is an ``.npz`` archive (``numpy.savez``; never pickled, always read with
   value) and ``values`` (their float16 values, divided by ``meta["scale"]``, a power of two, where a
   weight is beyond float16's range), zlib-compressed — most of a 16^6 table is never
   visited, so this is about a tenth of the float32 size;
+  or, with ``dtype="packed"`` (for nets too large for sparse16, such as multi-stage ones), the weights
+  rounded to multiples of ``meta["step"]`` (the largest error in a weight is half a step; a board's
+  value, a sum of 32 weights, moves by about 1.6 steps), each later stage's table stored only where it
+  differs from the table it was promoted from: ``masks`` (a bit per weight and table, packed: the
+  weights stored), ``classes`` (per stored weight, twice the bit length of its magnitude in steps,
+  plus 1 if negative) and ``low_bits`` (the magnitudes' bits below their leading one, packed class by
+  class), zlib-compressed. Magnitudes of a few hundred steps take about 9 bits each this way;
 - ``meta``: UTF-8 JSON as uint8, ``{"format": "tdplay-ntuple", "version": 1, "game": "2048",
   "encoder": "ntuple_4x6patt_v1", "patterns": "012345 ...", "size": N, "config": {...}, ...}``.
 
@@ -31,6 +38,7 @@ import zipfile
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from engine.game import TdplayError
 from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
@@ -40,10 +48,17 @@ FORMAT = "tdplay-ntuple"
 VERSION = 1
 
 
+DTYPES = ("float32", "float16", "sparse16", "packed")
+
+
 def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, dtype: str = "float32",
-               extra: dict[str, Any] | None = None) -> None:
-    if dtype not in ("float32", "float16", "sparse16"):
-        raise TdplayError(f"model dtype must be float32, float16 or sparse16, got {dtype!r}")
+               extra: dict[str, Any] | None = None, step: float = 1.0) -> None:
+    """Write ``net`` as a model file in ``dtype`` (see the module's docstring); ``step`` is the packed
+    format's rounding step, in the weights' own units (points of score)."""
+    if dtype not in DTYPES:
+        raise TdplayError(f"model dtype must be one of {', '.join(DTYPES)}, got {dtype!r}")
+    if dtype == "packed" and not (isinstance(step, (int, float)) and np.isfinite(step) and step > 0):
+        raise TdplayError(f"the packed format's step must be a positive number, got {step!r}")
     meta = {"format": FORMAT, "version": VERSION, "game": "2048", "encoder": net.feature_name,
             "patterns": net.pattern_string, "size": int(net.size), "dtype": dtype,
             "config": config or {}, **(extra or {})}
@@ -54,10 +69,12 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         meta["stage_tables"] = R
         weights = net.weights[:R].reshape(-1)
     fill = 0.0
-    if dtype == "sparse16":
+    if dtype in ("sparse16", "packed"):
         fill = _fill_value(weights)
         meta["fill"] = fill
     scale = 1.0
+    if dtype == "packed":
+        meta["step"] = float(step)
     if dtype in ("float16", "sparse16"):
         scale = _half_scale(weights)
         if scale != 1.0:                 # files whose weights fit float16 keep the old layout
@@ -66,7 +83,9 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
     path = os.fspath(path)
     tmp = path + ".tmp"
     with open(tmp, "wb") as f:  # a file object keeps numpy from appending ".npz" to the name
-        if dtype == "sparse16":
+        if dtype == "packed":
+            np.savez_compressed(f, **_pack(weights.reshape(-1, net.size), fill, float(step)), meta=blob)
+        elif dtype == "sparse16":
             idx = np.flatnonzero(weights != np.float32(fill)).astype(np.int64)
             gaps = np.diff(idx, prepend=0).astype(np.uint32)
             np.savez_compressed(f, index_gaps=gaps, values=(weights[idx] / np.float32(scale)).astype(np.float16),
@@ -76,6 +95,91 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         else:
             np.savez(f, weights=weights.astype(dtype, copy=False), meta=blob)
     os.replace(tmp, path)
+
+
+def _pack(tables: np.ndarray, fill: float, step: float) -> dict[str, np.ndarray]:
+    """The packed format's arrays for ``tables`` (one row per stage). Each table is rounded against the
+    table rebuilt before it (``fill`` for the first), so errors do not add up from stage to stage."""
+    masks, steps = [], []
+    previous = np.full(tables.shape[1], np.float32(fill), np.float32)
+    for table in tables:
+        stored = table != (np.float32(fill) if not masks else tables[len(masks) - 1])
+        n = np.rint((table[stored] - previous[stored]) / step).astype(np.int64)
+        masks.append(np.packbits(stored))
+        steps.append(n)
+        previous = previous.copy()
+        previous[stored] += (n * step).astype(np.float32)
+    n = np.concatenate(steps) if steps else np.zeros(0, np.int64)
+    magnitude = np.abs(n)
+    length = np.zeros(n.size, np.int64)             # bit length: 0 for 0, 1 for 1, 2 for 2-3, ...
+    rest = magnitude.copy()
+    while rest.any():
+        length += rest > 0
+        rest >>= 1
+    classes = (2 * length + (n < 0)).astype(np.uint8)
+    low = []
+    for k in range(2, int(length.max(initial=0)) + 1):   # class k: k - 1 bits below the leading one
+        rest = magnitude[length == k] - (1 << (k - 1))
+        shifts = np.arange(k - 2, -1, -1, dtype=np.int64)
+        low.append(np.packbits(((rest[:, None] >> shifts) & 1).astype(np.uint8).reshape(-1)))
+    return {"masks": np.stack(masks) if masks else np.zeros((0, 0), np.uint8), "classes": classes,
+            "low_bits": np.concatenate(low) if low else np.zeros(0, np.uint8)}
+
+
+@njit(cache=True)
+def _unpack_kernel(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, class_start: np.ndarray,
+                   fill: float, step: float, out: np.ndarray) -> int:
+    """Rebuild the tables into ``out`` (tables x size): table r is table r - 1 (``fill`` before the
+    first) plus, where its mask bit is set, the next stored step count times ``step``. A count's bits
+    below its leading one are read from its class's stream, which starts at byte ``class_start[k]``.
+    Returns the number of counts used (the caller checks it against ``classes``), or -1 if a stream
+    runs past the end of ``low_bits``."""
+    at = class_start * 8                             # the bit each class's stream is read from
+    used = 0
+    tables, size = out.shape
+    for r in range(tables):
+        for i in range(size):
+            w = np.float32(fill) if r == 0 else out[r - 1, i]
+            if (masks[r, i >> 3] >> (7 - (i & 7))) & 1:
+                if used >= classes.size:
+                    return -1
+                c = classes[used]
+                used += 1
+                k = c >> 1
+                m = np.int64(1) if k > 0 else np.int64(0)
+                left = k - 1
+                b = at[k]
+                if left > 0 and (b + left + 7) // 8 > low_bits.size:
+                    return -1
+                while left > 0:                     # whole bytes' worth of bits at a time
+                    off = b & 7
+                    take = min(left, 8 - off)
+                    m = (m << take) | ((low_bits[b >> 3] >> (8 - off - take)) & ((1 << take) - 1))
+                    b += take
+                    left -= take
+                if k > 0:
+                    at[k] = b
+                w = w + np.float32((-m if c & 1 else m) * step)
+            out[r, i] = w
+    return used
+
+
+def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: int, fill: float,
+            step: float) -> np.ndarray:
+    """The tables of a packed file, float32, one after the other (``_pack``'s inverse)."""
+    if masks.dtype != np.uint8 or classes.dtype != np.uint8 or low_bits.dtype != np.uint8 \
+            or masks.ndim != 2 or masks.shape[1] != (size + 7) // 8 or classes.ndim != 1:
+        raise ValueError("packed weights are malformed")
+    counts = np.bincount(classes >> 1, minlength=128).astype(np.int64)
+    nbytes = (counts * np.maximum(np.arange(128) - 1, 0) + 7) // 8     # each class's packed stream
+    if int(nbytes.sum()) != low_bits.size:
+        raise ValueError("packed weights are truncated")
+    tables = np.empty((masks.shape[0], size), np.float32)
+    used = _unpack_kernel(masks, classes, low_bits, np.concatenate(([0], np.cumsum(nbytes)[:-1])).astype(np.int64),
+                          fill, step, tables)
+    if used != classes.size:
+        raise ValueError("packed weights do not match their masks")
+    return tables.reshape(-1)
 
 
 def _half_scale(weights: np.ndarray) -> float:
@@ -119,7 +223,8 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r} is not a tdplay 2048 model file ({type(e).__name__}: {e})") from None
     if not hasattr(z, "files") or "meta" not in z.files or not (
-            "weights" in z.files or {"index_gaps", "values"} <= set(z.files)):
+            "weights" in z.files or {"index_gaps", "values"} <= set(z.files)
+            or {"masks", "classes", "low_bits"} <= set(z.files)):
         raise TdplayError(f"{path!r} is not a tdplay 2048 model file (missing weights/meta)")
     try:
         meta = json.loads(bytes(z["meta"]).decode("utf-8"))
@@ -167,7 +272,14 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
         scale = meta.get("scale", 1.0)               # files of nets whose weights fit float16: 1
         if not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
             raise TdplayError(f"{path!r}: bad weight scale {scale!r}")
-        if "weights" in z.files:
+        if "masks" in z.files:
+            step, fill = meta.get("step"), meta.get("fill", 0.0)
+            if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in (step, fill)) or step <= 0:
+                raise TdplayError(f"{path!r}: bad packed step {step!r} or fill {fill!r}")
+            if z["masks"].shape[0] != R:
+                raise TdplayError(f"{path!r}: {z['masks'].shape[0]} packed tables, the file says {R}")
+            w = _unpack(z["masks"], z["classes"], z["low_bits"], size, float(fill), float(step))
+        elif "weights" in z.files:
             w = z["weights"]
             if scale != 1.0:
                 w = w.astype(np.float32) * np.float32(scale)
@@ -196,10 +308,11 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
     return NTupleNet(pats, np.asarray(w, np.float32)), meta      # the weights read, not a copy of them
 
 
-def convert_model(path: str, out: str, dtype: str = "float32") -> NTupleNet:
+def convert_model(path: str, out: str, dtype: str = "float32", step: float = 1.0) -> NTupleNet:
     """Write the net of ``path`` (a tdplay .npz or a TDL2048 .w file) to ``out``: a TDL2048 .w file
     or a tdplay .npz model by ``out``'s extension, the weights copied exactly (float32; a .npz may
-    also be written as ``dtype`` float16 or sparse16). A .npz keeps the source's config and counts."""
+    also be written as ``dtype`` float16, sparse16 or packed with rounding ``step``). A .npz keeps the
+    source's config and counts."""
     net, meta = load_model(path)
     if out.endswith(".w") and net.stages:
         raise TdplayError(f"{path!r} is a multi-stage net (stages {stages_string(net.stages)}): TDL2048's .w "
@@ -209,7 +322,7 @@ def convert_model(path: str, out: str, dtype: str = "float32") -> NTupleNet:
     elif out.endswith(".npz"):
         kept = {k: meta[k] for k in ("episodes", "moves") if k in meta}
         save_model(out, net, config=meta.get("config") or {"converted_from": os.path.abspath(path)}, dtype=dtype,
-                   extra=kept)
+                   extra=kept, step=step)
     else:
         raise TdplayError(f"{out!r}: the output must end in .w (TDL2048) or .npz (tdplay)")
     return net
