@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from games.g2048.kernels import P_TWO, move
-from games.g2048.ntuple import nt_value, nt_value_staged
+from games.g2048.ntuple import nt_best_move, nt_best_move_staged, nt_value, nt_value_staged
 
 NEG = -1e300
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
@@ -20,19 +20,13 @@ def _slot(a, level, shift):
 
 
 @njit(cache=True)
-def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats):
-    best = NEG
-    for d in range(4):
-        a, r = move(b, d, tbl)
-        if a != b:
-            v = r + nt_value(W, L, a)
-            if v > best:
-                best = v
-    return 0.0 if best == NEG else best
+def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+    d, v = nt_best_move(W, L, tbl, b, buf, vals)
+    return 0.0 if d < 0 else v
 
 
 @njit(cache=True)
-def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
@@ -44,8 +38,8 @@ def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec1(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec1(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec1(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _dec1(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 1
@@ -54,19 +48,19 @@ def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -78,8 +72,8 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -88,19 +82,19 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -112,8 +106,8 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -122,19 +116,19 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -146,8 +140,8 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -156,19 +150,19 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -180,8 +174,8 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -190,51 +184,45 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats):
+def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats, buf, vals):
     if k <= 0:
         return nt_value(W, L, a)
     if k == 1:
-        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 2:
-        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 3:
-        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 4:
-        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 5:
-        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
-    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
 
 
 # multi-stage nets: the same layers with the stage arguments, each leaf on its stage's table
 
 
 @njit(cache=True)
-def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
-    best = NEG
-    for d in range(4):
-        a, r = move(b, d, tbl)
-        if a != b:
-            v = r + nt_value_staged(W, L, SB, SM, a)
-            if v > best:
-                best = v
-    return 0.0 if best == NEG else best
+def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+    d, v = nt_best_move_staged(W, L, SB, SM, tbl, b, buf, vals)
+    return 0.0 if d < 0 else v
 
 
 @njit(cache=True)
-def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
@@ -246,8 +234,8 @@ def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 1
@@ -256,19 +244,19 @@ def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -280,8 +268,8 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -290,19 +278,19 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -314,8 +302,8 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -324,19 +312,19 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -348,8 +336,8 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -358,19 +346,19 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -382,8 +370,8 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -392,29 +380,29 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats):
+def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats, buf, vals):
     if k <= 0:
         return nt_value_staged(W, L, SB, SM, a)
     if k == 1:
-        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 2:
-        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 3:
-        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 4:
-        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
     elif k == 5:
-        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
-    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)

@@ -37,7 +37,8 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.kernels import max_exp, mirror_cols, mirror_rows, transpose
+from games.g2048._prefetch import prefetch
+from games.g2048.kernels import max_exp, mirror_cols, mirror_rows, move, transpose
 
 if TYPE_CHECKING:
     from engine.ntuple import NTupleNetwork
@@ -427,6 +428,50 @@ def nt_update(W, L, b, step, idx):
         W[idx[f]] += s32
 
 
+@njit(cache=True, inline="always")
+def _sum_at(W, L, buf, o):
+    """``nt_value`` of the features whose indices ``nt_indices_at`` wrote at ``buf[o:]`` (the presets'
+    unrolled sums, else ``nt_value_at``): the same value, bit for bit."""
+    pid = L[5]
+    if pid == 1:
+        return _pk.value_at1(W, buf, o)
+    if pid == 2:
+        return _pk.value_at2(W, buf, o)
+    if pid == 3:
+        return _pk.value_at3(W, buf, o)
+    if pid == 4:
+        return _pk.value_at4(W, buf, o)
+    return nt_value_at(W, buf, o, L[3].shape[0])
+
+
+@njit(cache=True)
+def nt_best_move(W, L, tbl, b, buf, values):
+    """The greedy decision at board ``b``: ``values[d]`` = r + V(afterstate) of move d (-inf if illegal),
+    returns (best move or -1, its value), ties to the lowest move id. Every legal afterstate's feature
+    indices are computed and their weights prefetched before any is summed, so the cache misses of the
+    four afterstates overlap instead of following one another (``buf``: 32*P + 4 int64 scratch). The same
+    values, bit for bit, as ``r + nt_value(W, L, a)``."""
+    F = 8 * L[3].shape[0]
+    for d in range(4):
+        a, r = move(b, d, tbl)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = r
+        nt_indices_at(L, a, buf, d * F)
+        for f in range(F):
+            prefetch(W, buf[d * F + f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + _sum_at(W, L, buf, d * F)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
+
+
 @njit(cache=True)
 def value_batch(W, L, boards):
     out = np.empty(boards.shape[0], np.float64)
@@ -469,6 +514,33 @@ def nt_value_staged(W, L, SB, SM, b):
     """V(b) on its stage's tables: ``W[SM[stage]]`` (``SM`` maps a stage whose tables were never
     promoted to the last stage that has its own, which is what promotion would copy)."""
     return nt_value(W[SM[stage_of(SB, b)]], L, b)
+
+
+@njit(cache=True)
+def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
+    """``nt_best_move`` on a multi-stage net: each afterstate valued on its own stage's table (``buf``:
+    32*P + 4 int64 scratch)."""
+    F = 8 * L[3].shape[0]
+    for d in range(4):
+        a, r = move(b, d, tbl)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = r
+        t = SM[stage_of(SB, a)]
+        buf[4 * F + d] = t                          # the afterstate's table, after the indices
+        nt_indices_at(L, a, buf, d * F)
+        for f in range(F):
+            prefetch(W[t], buf[d * F + f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + _sum_at(W[buf[4 * F + d]], L, buf, d * F)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
 
 
 @njit(cache=True)
