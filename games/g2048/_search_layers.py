@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from games.g2048.kernels import P_TWO, move
-from games.g2048.ntuple import nt_best_move, nt_best_move_staged, nt_value, nt_value_staged
+from games.g2048.ntuple import nt_value, nt_value_staged
 
 NEG = -1e300
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
@@ -20,13 +20,19 @@ def _slot(a, level, shift):
 
 
 @njit(cache=True)
-def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
-    d, v = nt_best_move(W, L, tbl, b, buf, vals)
-    return 0.0 if d < 0 else v
+def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats):
+    best = NEG
+    for d in range(4):
+        a, r = move(b, d, tbl)
+        if a != b:
+            v = r + nt_value(W, L, a)
+            if v > best:
+                best = v
+    return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
@@ -38,8 +44,8 @@ def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec1(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _dec1(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _dec1(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _dec1(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 1
@@ -48,19 +54,19 @@ def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -72,8 +78,8 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -82,19 +88,19 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -106,8 +112,8 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -116,19 +122,19 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -140,8 +146,8 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -150,19 +156,19 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -174,8 +180,8 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -184,45 +190,51 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats, buf, vals):
+def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats):
     if k <= 0:
         return nt_value(W, L, a)
     if k == 1:
-        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
     elif k == 2:
-        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
     elif k == 3:
-        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
     elif k == 4:
-        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
     elif k == 5:
-        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
-    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
+    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
 
 
 # multi-stage nets: the same layers with the stage arguments, each leaf on its stage's table
 
 
 @njit(cache=True)
-def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
-    d, v = nt_best_move_staged(W, L, SB, SM, tbl, b, buf, vals)
-    return 0.0 if d < 0 else v
+def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+    best = NEG
+    for d in range(4):
+        a, r = move(b, d, tbl)
+        if a != b:
+            v = r + nt_value_staged(W, L, SB, SM, a)
+            if v > best:
+                best = v
+    return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
@@ -234,8 +246,8 @@ def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 1
@@ -244,19 +256,19 @@ def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -268,8 +280,8 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -278,19 +290,19 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -302,8 +314,8 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -312,19 +324,19 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -336,8 +348,8 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -346,19 +358,19 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
+def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -370,8 +382,8 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf, vals)
-            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf, vals)
+            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
+            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -380,29 +392,29 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals):
 
 
 @njit(cache=True)
-def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf, vals):
+def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats, buf, vals):
+def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats):
     if k <= 0:
         return nt_value_staged(W, L, SB, SM, a)
     if k == 1:
-        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
     elif k == 2:
-        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
     elif k == 3:
-        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
     elif k == 4:
-        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
     elif k == 5:
-        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
-    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf, vals)
+        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
