@@ -240,3 +240,24 @@ def test_demo_short():
     out = buf.getvalue()
     assert "training a fresh 4x6patt" in out and "games" in out and "mean score" in out
     assert "fresh net" in out and "heuristic" in out and "random" in out
+
+
+def test_move_times_samples_two_games_and_times_each_search(tmp_path):
+    from games.g2048.bench import move_times, sample_boards
+    from games.g2048.model import load_model
+    L = NTupleLearner(TINY, alpha=0.1)
+    L.play_episodes(300, 1)
+    p = str(tmp_path / "m.npz")
+    L.save_model(p)
+    net, _ = load_model(p)
+    boards = sample_boards(net, seed=3, every=7)
+    assert boards == sample_boards(net, seed=3, every=7)                     # the seed fixes the games
+    assert len(boards) > 4 and all(B.legal_mask_int(b) for b in boards)     # decision boards, never a lost one
+    assert sample_boards(net, seed=4, every=7) != boards
+    out = io.StringIO()
+    row = move_times(p, 2, None, 0, seed=3, every=7, out=out)
+    assert row["boards"] == len(boards) and 0 < row["mean_s"] <= row["max_s"] and row["p99_s"] <= row["max_s"]
+    assert row["over_1s"] == 0 and f"2-ply: {len(boards)} boards" in out.getvalue()
+    cmd = game_commands("2048")["bench"]
+    assert cmd(["--move-times", "--ply", "2"]) == 2                 # no --scores
+    assert cmd(["--scores", p, "--move-times", "--ply", "2", "--limit", "x"]) == 2

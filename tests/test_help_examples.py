@@ -155,7 +155,8 @@ def test_every_example_runs(examples, tmp_path):
         (tmp_path / "build").symlink_to(ROOT / "build")
     else:
         everything = [e for e in everything if "--vs-tdl2048" not in e]
-    order = {"arena": 0, "replay": 2}                     # replays read what the arena examples recorded
+    # replays read what the arena examples recorded; conversions and comparisons read a trained run
+    order = {"arena": 0, "train": 0, "replay": 2}
     everything.sort(key=lambda e: order.get(_words(e)[0], 1))
     failed = []
     for example in everything:

@@ -83,3 +83,54 @@ def speed(quick: bool, patterns: str, seed: int, skip_workers: bool) -> None:
             rates.append(st.lengths.sum() / (time.perf_counter() - t))
         print(f"(d) Hogwild 2 threads: {rates[1]:,.0f} moves/s vs {rates[0]:,.0f} with 1 "
               f"(speed-up x{rates[1] / rates[0]:.2f}, wall clock; depends on free cores)")
+
+
+def sample_boards(net, seed: int, every: int) -> list[int]:
+    """Every ``every``-th decision board of two games of ``net`` (one at 1 ply, one at 3, so that
+    the crowded late boards a strong game reaches are in), spawns drawn from ``seed``."""
+    from engine.search import Limits
+    from games.g2048 import kernels as B
+    from games.g2048.search import NTupleExpectimax
+    rng = np.random.default_rng(seed)
+    boards: list[int] = []
+    for ply in (1, 3):
+        ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=20)
+        b = int(B.place(B.place(np.uint64(0), int(rng.integers(16)), 1), int(rng.integers(15)), 1))
+        game = []
+        while (d := ex.best_move(b)) >= 0:
+            game.append(b)
+            a, _ = B.move(np.uint64(b), d, B.TABLES)
+            a = np.uint64(a)
+            b = int(B.place(a, int(rng.integers(int(B.count_empty(a)))), 1 if rng.random() < B.P_TWO else 2))
+        boards += game[::every]
+    return boards
+
+
+def move_times(model: str, ply: int, limit: str | None, downgrade: int, seed: int, every: int = 100,
+               cache_bits: int = 20, out=None) -> dict[str, float]:
+    """``tdplay bench 2048 --scores MODEL --move-times --ply P``: the wall time of one search at ``ply``
+    (with ``limit``/``downgrade``) on every ``every``-th board of two games, one search after another
+    with the cache kept, as an agent's moves are: mean, 99th percentile and slowest, to choose the
+    deepest setting that answers within a second."""
+    import sys
+    from engine.search import Limits
+    from games.g2048.model import load_model
+    from games.g2048.search import NTupleExpectimax
+    f = out or sys.stdout
+    net, _ = load_model(model)
+    boards = sample_boards(net, seed, every)
+    ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=cache_bits, limit=limit, downgrade=downgrade)
+    ex.best_move(boards[0])                              # compiled outside the timing
+    times = []
+    for b in boards:
+        t = time.perf_counter()
+        ex.best_move(b)
+        times.append(time.perf_counter() - t)
+    ts = np.asarray(times)
+    row = {"boards": len(ts), "mean_s": float(ts.mean()), "p99_s": float(np.quantile(ts, 0.99)),
+           "max_s": float(ts.max()), "over_1s": int(np.sum(ts > 1.0))}
+    setting = f"{ply}-ply" + (f", limit {limit}" if limit else "") + (f", downgrade from {downgrade}" if downgrade else "")
+    print(f"{setting}: {row['boards']} boards (every {every}th of a 1-ply and a 3-ply game, seed {seed}): "
+          f"mean {1e3 * row['mean_s']:.1f} ms, 99th percentile {1e3 * row['p99_s']:.1f} ms, slowest "
+          f"{1e3 * row['max_s']:.1f} ms; {row['over_1s']} over 1 s", file=f)
+    return row

@@ -61,7 +61,8 @@ def cmd_bench(argv: list[str], services: Services) -> int:
                  "examples:\n  tdplay bench 2048 --quick\n"
                  "  tdplay bench 2048 --scores models/2048/model.npz --games 10000 --ply 1 --out runs/scores-1.jsonl\n"
                  "  tdplay bench 2048 --scores models/2048/model.npz --games 1000 --ply 2 --seed 1\n"
-                 "  tdplay bench 2048 --scores models/2048/model.npz --games 2000 --ply 1 --vs-tdl2048 build/tdl2048")
+                 "  tdplay bench 2048 --scores runs/2048/model.npz --games 2000 --ply 1 --vs-tdl2048 build/tdl2048\n"
+                 "  tdplay bench 2048 --scores models/2048/model.npz --move-times --ply 5")
     ap.add_argument("--quick", action="store_true", help="a short run (a few seconds after compilation)")
     ap.add_argument("--patterns", default="4x6patt", help="n-tuple network for (b)-(d) (default 4x6patt)")
     ap.add_argument("--seed", type=SEED, default=1)
@@ -79,8 +80,19 @@ def cmd_bench(argv: list[str], services: Services) -> int:
     sg.add_argument("--vs-tdl2048", metavar="BINARY", help="with --scores: run TDL2048's BINARY on the same weights "
                     "and games count, alternating --rounds times, and print the CPU-time ratio of the whole processes")
     sg.add_argument("--rounds", type=COUNT, default=3, help="rounds of --vs-tdl2048 (default 3)")
+    sg.add_argument("--move-times", action="store_true", help="with --scores: time one search at --ply on every "
+                    "--every-th board of a 1-ply and a 3-ply game (mean, 99th percentile, slowest) instead of playing")
+    sg.add_argument("--every", type=COUNT, default=100, help="--move-times: board sampling step (default 100)")
     args = ap.parse_args(argv)
     try:
+        if args.move_times:
+            if not args.scores:
+                raise TdplayError("--move-times needs --scores MODEL")
+            from games.g2048.bench import move_times
+            from games.g2048.search import depth_limits
+            depth_limits(args.limit, args.ply)
+            move_times(args.scores, args.ply, args.limit, args.downgrade, args.seed, args.every)
+            return 0
         if args.vs_tdl2048:
             if not args.scores:
                 raise TdplayError("--vs-tdl2048 needs --scores MODEL")
@@ -105,10 +117,10 @@ def cmd_convert(argv: list[str]) -> int:
     ap = _parser("tdplay convert 2048", "Convert an n-tuple net between tdplay's .npz model and TDL2048's .w weight\n"
                  "file (either way, by OUT's extension; the weights are copied exactly, float32). A .w file also\n"
                  "plays as it is: ntuple:model=FILE.w.\n\n"
-                 "examples:\n  tdplay convert 2048 models/2048/model.npz runs/model.w\n"
+                 "examples:\n  tdplay convert 2048 runs/2048/model.npz runs/model.w\n"
                  "  tdplay convert 2048 runs/model.w runs/model.npz\n"
                  "  tdplay convert 2048 runs/2048/model.npz runs/2048/shipped.npz --dtype sparse16\n"
-                 "  tdplay convert 2048 runs/2048ms/model.npz models/2048/model.npz --dtype packed --step 4")
+                 "  tdplay convert 2048 runs/2048/model.npz runs/2048/packed.npz --dtype packed --step 4")
     ap.add_argument("model", help="a tdplay .npz model or a TDL2048 .w file")
     ap.add_argument("out", type=out_file, help="the file to write: .w for TDL2048, .npz for tdplay")
     ap.add_argument("--dtype", choices=DTYPES, default="float32",

@@ -32,9 +32,13 @@ HELP = """keys: arrow keys or w/a/s/d (d is right), or type up/down/left/right, 
   help   this text;   quit   stop (end of input quits too)"""
 
 
+HINT_PLY = 5   # the deepest search that answers within a second: 49 ms a move on average, at most 0.26 s
+#                (BENCHMARKS.md, "2048: time per move"); 6 plies take up to 2.7 s
+
+
 def default_agent_spec() -> str:
-    """``ntuple:model=models/2048/model.npz,ply=2`` when the shipped model exists, else ``heuristic``."""
-    return f"ntuple:model={DEFAULT_MODEL},ply=2" if os.path.isfile(DEFAULT_MODEL) else "heuristic"
+    """The shipped model at ``HINT_PLY`` plies when it exists, else ``heuristic``."""
+    return f"ntuple:model={DEFAULT_MODEL},ply={HINT_PLY}" if os.path.isfile(DEFAULT_MODEL) else "heuristic"
 
 
 def agent_values(agent, board: int) -> list[float]:
