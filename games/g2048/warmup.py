@@ -5,7 +5,8 @@ The n-tuple kernels take the network's layout as a runtime argument (the preset 
 shipped one runs. Each call takes the path a command takes (``play``, ``hint``, ``train`` with its
 TD(0), TC, TD(lambda) and backward variants, ``bench``), with the same argument types; the
 multi-stage (``stages=``) learners and search and a preset network's (``sj2014_4``) own kernels are
-compiled here too, so that neither a first training run nor the test suite pays for them.
+compiled here too, so that neither a first training run nor the test suite pays for them; so is the
+packed model format's reader (the shipped model's).
 """
 from __future__ import annotations
 
@@ -48,6 +49,13 @@ def warmup(game) -> None:
     NTupleExpectimax(net, Limits(depth=1), cache_bits=8).play(1, 0)    # bench --scores
     for ply in (1, 2, 3):                                            # a multi-stage net's search
         NTupleExpectimax(staged.net, Limits(depth=ply), cache_bits=8).scores(s.board)
+    import os
+    import tempfile
+    from games.g2048.model import load_model, save_model
+    with tempfile.TemporaryDirectory() as folder:                    # the shipped model's packed format
+        path = os.path.join(folder, "packed.npz")
+        save_model(path, staged.net, dtype="packed", step=4.0)
+        load_model(path)
     for agent in (NTupleAgent(net, ply=2, cache_bits=8), HeuristicAgent()):
         agent.reset(game, 0, rng)
         agent.act(s)
