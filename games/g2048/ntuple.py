@@ -444,32 +444,18 @@ def _sum_at(W, L, buf, o):
     return nt_value_at(W, buf, o, L[3].shape[0])
 
 
+_ONE_STAGE = np.zeros(0, np.int64)     # a one-stage net seen as a staged one: no boundaries ...
+_ONE_TABLE = np.zeros(1, np.int64)     # ... and every stage on table 0
+
+
 @njit(cache=True)
 def nt_best_move(W, L, tbl, b, buf, values):
     """The greedy decision at board ``b``: ``values[d]`` = r + V(afterstate) of move d (-inf if illegal),
     returns (best move or -1, its value), ties to the lowest move id. Every legal afterstate's feature
     indices are computed and their weights prefetched before any is summed, so the cache misses of the
     four afterstates overlap instead of following one another (``buf``: 32*P + 4 int64 scratch). The same
-    values, bit for bit, as ``r + nt_value(W, L, a)``."""
-    F = 8 * L[3].shape[0]
-    for d in range(4):
-        a, r = move(b, d, tbl)
-        if a == b:
-            values[d] = -np.inf
-            continue
-        values[d] = r
-        nt_indices_at(L, a, buf, d * F)
-        for f in range(F):
-            prefetch(W, buf[d * F + f])
-    best = -1
-    best_v = -np.inf
-    for d in range(4):
-        if values[d] != -np.inf:
-            values[d] = values[d] + _sum_at(W, L, buf, d * F)
-            if values[d] > best_v:
-                best_v = values[d]
-                best = d
-    return best, best_v
+    values, bit for bit, as ``r + nt_value(W, L, a)``. (``nt_best_move_staged`` with one table.)"""
+    return nt_best_move_staged(W.reshape((1, W.shape[0])), L, _ONE_STAGE, _ONE_TABLE, tbl, b, buf, values)
 
 
 @njit(cache=True)
@@ -516,7 +502,7 @@ def nt_value_staged(W, L, SB, SM, b):
     return nt_value(W[SM[stage_of(SB, b)]], L, b)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
     """``nt_best_move`` on a multi-stage net: each afterstate valued on its own stage's table (``buf``:
     32*P + 4 int64 scratch)."""
