@@ -115,7 +115,8 @@ def cmd_bench(argv: list[str], services: Services) -> int:
 def cmd_convert(argv: list[str]) -> int:
     from games.g2048.model import DTYPES
     ap = _parser("tdplay convert 2048", "Convert an n-tuple net between tdplay's .npz model and TDL2048's .w weight\n"
-                 "file (either way, by OUT's extension; the weights are copied exactly, float32). A .w file also\n"
+                 "file (either way, by OUT's extension; the weights are copied exactly, float32, unless --dtype\n"
+                 "says otherwise). A .w file also\n"
                  "plays as it is: ntuple:model=FILE.w.\n\n"
                  "examples:\n  tdplay convert 2048 runs/2048/model.npz runs/model.w\n"
                  "  tdplay convert 2048 runs/model.w runs/model.npz\n"
