@@ -87,22 +87,20 @@ def speed(quick: bool, patterns: str, seed: int, skip_workers: bool) -> None:
 
 def sample_boards(net, seed: int, every: int) -> list[int]:
     """Every ``every``-th decision board of two games of ``net`` (one at 1 ply, one at 3, so that
-    the crowded late boards a strong game reaches are in), spawns drawn from ``seed``."""
+    the crowded late boards a strong game reaches are in), spawns drawn from ``seed`` by the game's
+    own chance step."""
     from engine.search import Limits
-    from games.g2048 import kernels as B
+    from games.g2048.game import G2048
     from games.g2048.search import NTupleExpectimax
-    rng = np.random.default_rng(seed)
+    game, rng = G2048(), np.random.default_rng(seed)
     boards: list[int] = []
     for ply in (1, 3):
         ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=20)
-        b = int(B.place(B.place(np.uint64(0), int(rng.integers(16)), 1), int(rng.integers(15)), 1))
-        game = []
-        while (d := ex.best_move(b)) >= 0:
-            game.append(b)
-            a, _ = B.move(np.uint64(b), d, B.TABLES)
-            a = np.uint64(a)
-            b = int(B.place(a, int(rng.integers(int(B.count_empty(a)))), 1 if rng.random() < B.P_TWO else 2))
-        boards += game[::every]
+        s, seen = game.new_initial_state(rng), []
+        while (d := ex.best_move(s.board)) >= 0:
+            seen.append(s.board)
+            s = game.sample_chance(game.afterstate(s, d, check=False), rng)
+        boards += seen[::every]
     return boards
 
 

@@ -101,13 +101,12 @@ def _pack(tables: np.ndarray, fill: float, step: float) -> dict[str, np.ndarray]
     """The packed format's arrays for ``tables`` (one row per stage). Each table is rounded against the
     table rebuilt before it (``fill`` for the first), so errors do not add up from stage to stage."""
     masks, steps = [], []
-    previous = np.full(tables.shape[1], np.float32(fill), np.float32)
-    for table in tables:
-        stored = table != (np.float32(fill) if not masks else tables[len(masks) - 1])
+    previous = np.full(tables.shape[1], np.float32(fill), np.float32)      # the table rebuilt so far
+    for r, table in enumerate(tables):
+        stored = table != (tables[r - 1] if r else np.float32(fill))
         n = np.rint((table[stored] - previous[stored]) / step).astype(np.int64)
         masks.append(np.packbits(stored))
         steps.append(n)
-        previous = previous.copy()
         previous[stored] += (n * step).astype(np.float32)
     n = np.concatenate(steps) if steps else np.zeros(0, np.int64)
     magnitude = np.abs(n)
@@ -157,8 +156,7 @@ def _unpack_kernel(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray,
                     m = (m << take) | ((low_bits[b >> 3] >> (8 - off - take)) & ((1 << take) - 1))
                     b += take
                     left -= take
-                if k > 0:
-                    at[k] = b
+                at[k] = b
                 w = w + np.float32((-m if c & 1 else m) * step)
             out[r, i] = w
     return used

@@ -32,8 +32,8 @@ HELP = """keys: arrow keys or w/a/s/d (d is right), or type up/down/left/right, 
   help   this text;   quit   stop (end of input quits too)"""
 
 
-HINT_PLY = 5   # the deepest search that answers within a second: 37 ms a move on average, at most 0.2 s
-#                (BENCHMARKS.md, time per move); 6 plies took up to 2.3 s
+HINT_PLY = 5   # the deepest search that answers within a second: 33 ms a move on average, at most 0.15 s
+#                (BENCHMARKS.md, time per move); 6 plies took up to 1.7 s
 
 
 def default_agent_spec() -> str:
