@@ -1,10 +1,13 @@
-"""``prefetch(arr, i)``: a numba intrinsic emitting LLVM's ``llvm.prefetch`` for ``arr[i]`` (read, high
-locality). A pure hint: it never changes a result, only lets the weight-table cache misses of several
-candidate afterstates overlap."""
+"""Numba helpers for the weight tables.
+
+``prefetch(arr, i)``: an intrinsic emitting LLVM's ``llvm.prefetch`` for ``arr[i]`` (read, high locality).
+A pure hint: it never changes a result, only lets the weight-table cache misses of several candidate
+afterstates overlap. ``table(W, t)``: a stage's table, so that one kernel source serves one-stage and
+multi-stage nets."""
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 
 @intrinsic
@@ -24,3 +27,16 @@ def prefetch(typingctx, arr, i):
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+def table(W, t):
+    """Table ``t`` of a multi-stage net's weights ``W`` (shape (tables, size)), or ``W`` itself for a
+    one-stage net's flat weights: one kernel source serves both, compiled once for each."""
+    raise NotImplementedError("table() runs only inside numba kernels")
+
+
+@overload(table, inline="always")
+def _table(W, t):
+    if isinstance(W, types.Array) and W.ndim == 1:
+        return lambda W, t: W
+    return lambda W, t: W[t]

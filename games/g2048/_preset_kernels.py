@@ -5,12 +5,15 @@ flat weight indices of the 8*P active features (image k, pattern p at out[o + k*
 value_at<id>(W, buf, o) sums them in value<id>'s order; learn_at<id>(W, buf, o, F, target, scale) is the
 plain TD step on them; candidates<id>(W, L, tbl, b, buf, base, afters, rews) is the learners' greedy step
 (see games.g2048.learner: _candidates_generic and _learn_plain_generic are the same for any patterns);
-td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC."""
+td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC;
+best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root's greedy decision and
+leaf_value<id>(W, SB, SM, tbl, b) a search leaf's greedy value (ntuple.nt_best_move_staged and
+nt_leaf_value_staged): W is one flat table, or a multi-stage net's (tables, size) with SB, SM."""
 import numpy as np
 from numba import njit
 
-from games.g2048._prefetch import prefetch
-from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose
+from games.g2048._prefetch import prefetch, table
+from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose
 
 
 # 4x6patt: 012345 456789 012456 45689a
@@ -169,6 +172,64 @@ def candidates1(W, L, tbl, b, buf, base, afters, rews):
             best_v = v
             best = j
     return nl, best, best_v
+
+
+@njit(cache=True)
+def best_move1(W, SB, SM, tbl, b, buf, values):
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = np.int64(rr)
+        k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+        buf[128 + d] = k
+        indices1(a, buf, d * 32)
+        Wk = table(W, k)
+        for f in range(d * 32, (d + 1) * 32):
+            prefetch(Wk, buf[f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + value_at1(table(W, buf[128 + d]), buf, d * 32)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
+
+
+@njit(cache=True)
+def leaf_value1(W, SB, SM, tbl, b):
+    best = -1e300
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a != b:
+            k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+            v = np.int64(rr) + value1(table(W, k), a)
+            if v > best:
+                best = v
+    return 0.0 if best == -1e300 else best
 
 
 @njit(cache=True, nogil=True)
@@ -435,6 +496,64 @@ def candidates2(W, L, tbl, b, buf, base, afters, rews):
     return nl, best, best_v
 
 
+@njit(cache=True)
+def best_move2(W, SB, SM, tbl, b, buf, values):
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = np.int64(rr)
+        k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+        buf[256 + d] = k
+        indices2(a, buf, d * 64)
+        Wk = table(W, k)
+        for f in range(d * 64, (d + 1) * 64):
+            prefetch(Wk, buf[f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + value_at2(table(W, buf[256 + d]), buf, d * 64)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
+
+
+@njit(cache=True)
+def leaf_value2(W, SB, SM, tbl, b):
+    best = -1e300
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a != b:
+            k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+            v = np.int64(rr) + value2(table(W, k), a)
+            if v > best:
+                best = v
+    return 0.0 if best == -1e300 else best
+
+
 @njit(cache=True, nogil=True)
 def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
@@ -629,6 +748,64 @@ def candidates3(W, L, tbl, b, buf, base, afters, rews):
             best_v = v
             best = j
     return nl, best, best_v
+
+
+@njit(cache=True)
+def best_move3(W, SB, SM, tbl, b, buf, values):
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = np.int64(rr)
+        k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+        buf[128 + d] = k
+        indices3(a, buf, d * 32)
+        Wk = table(W, k)
+        for f in range(d * 32, (d + 1) * 32):
+            prefetch(Wk, buf[f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + value_at3(table(W, buf[128 + d]), buf, d * 32)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
+
+
+@njit(cache=True)
+def leaf_value3(W, SB, SM, tbl, b):
+    best = -1e300
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a != b:
+            k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+            v = np.int64(rr) + value3(table(W, k), a)
+            if v > best:
+                best = v
+    return 0.0 if best == -1e300 else best
 
 
 @njit(cache=True, nogil=True)
@@ -842,6 +1019,64 @@ def candidates4(W, L, tbl, b, buf, base, afters, rews):
             best_v = v
             best = j
     return nl, best, best_v
+
+
+@njit(cache=True)
+def best_move4(W, SB, SM, tbl, b, buf, values):
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a == b:
+            values[d] = -np.inf
+            continue
+        values[d] = np.int64(rr)
+        k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+        buf[160 + d] = k
+        indices4(a, buf, d * 40)
+        Wk = table(W, k)
+        for f in range(d * 40, (d + 1) * 40):
+            prefetch(Wk, buf[f])
+    best = -1
+    best_v = -np.inf
+    for d in range(4):
+        if values[d] != -np.inf:
+            values[d] = values[d] + value_at4(table(W, buf[160 + d]), buf, d * 40)
+            if values[d] > best_v:
+                best_v = values[d]
+                best = d
+    return best, best_v
+
+
+@njit(cache=True)
+def leaf_value4(W, SB, SM, tbl, b):
+    best = -1e300
+    t = transpose(b)
+    for d in range(4):
+        if d == 0:
+            x, rr = _rows(t, tbl, 0)
+            a = transpose(x)
+        elif d == 1:
+            a, rr = _rows(b, tbl, 1)
+        elif d == 2:
+            x, rr = _rows(t, tbl, 1)
+            a = transpose(x)
+        else:
+            a, rr = _rows(b, tbl, 0)
+        if a != b:
+            k = SM[stage_of(SB, a)] if SB.shape[0] else 0
+            v = np.int64(rr) + value4(table(W, k), a)
+            if v > best:
+                best = v
+    return 0.0 if best == -1e300 else best
 
 
 @njit(cache=True, nogil=True)

@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from games.g2048.kernels import P_TWO, move
-from games.g2048.ntuple import nt_value, nt_value_staged
+from games.g2048.ntuple import nt_leaf_value, nt_leaf_value_staged, nt_value, nt_value_staged
 
 NEG = -1e300
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
@@ -19,16 +19,9 @@ def _slot(a, level, shift):
     return np.int64(((a ^ np.uint64(level)) * _GOLD) >> shift)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats):
-    best = NEG
-    for d in range(4):
-        a, r = move(b, d, tbl)
-        if a != b:
-            v = r + nt_value(W, L, a)
-            if v > best:
-                best = v
-    return 0.0 if best == NEG else best
+    return nt_leaf_value(W, L, tbl, b)
 
 
 @njit(cache=True)
@@ -221,16 +214,9 @@ def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats):
 # multi-stage nets: the same layers with the stage arguments, each leaf on its stage's table
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
-    best = NEG
-    for d in range(4):
-        a, r = move(b, d, tbl)
-        if a != b:
-            v = r + nt_value_staged(W, L, SB, SM, a)
-            if v > best:
-                best = v
-    return 0.0 if best == NEG else best
+    return nt_leaf_value_staged(W, L, SB, SM, tbl, b)
 
 
 @njit(cache=True)

@@ -204,6 +204,18 @@ def max_exp(b):
 
 
 @njit(cache=True, inline="always")
+def stage_of(SB, b):
+    """The stage of board ``b`` on a multi-stage net: how many of the boundary exponents ``SB`` (increasing)
+    its largest exponent reaches."""
+    e = max_exp(b)
+    s = 0
+    for i in range(SB.shape[0]):
+        if e >= SB[i]:
+            s += 1
+    return s
+
+
+@njit(cache=True, inline="always")
 def place(b, k, e):
     """Put exponent ``e`` into the ``k``-th empty cell (counting from cell 0)."""
     for i in range(16):

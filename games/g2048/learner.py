@@ -75,7 +75,7 @@ from engine.learner import EpisodeStats
 from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, transpose
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
-from games.g2048.ntuple import (NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at, parse_stages,
+from games.g2048.ntuple import (NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at, parse_stages, preset_id,
                                 stage_of, stages_string)
 
 
@@ -251,7 +251,7 @@ def train_td0_kernel(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, m
     recomputed). Without TC the presets run generated copies of ``_td0_loop`` with their shifts and sizes
     as constants (``_preset_kernels.td0_<id>``). The results are those of ``train_td0_reference_kernel``
     to the last bit (tests check weights, scores and errors). Releases the GIL (``workers=2``)."""
-    pid = int(L[5])
+    pid = preset_id(L)
     if not use_tc and pid in _PRESET_TD0:
         return _PRESET_TD0[pid](W, L, tbl, n, seed, alpha, scores, lengths, maxexp)
     return _td0_loop(_candidates_generic, _learn_plain_generic, W, E, A, L, tbl, n, seed, alpha, use_tc,
@@ -696,7 +696,7 @@ def train_backward_kernel(W, E, A, L, tbl, n: int, seed: int, alpha: float, lam:
     """Backward TD(lambda)/TC(lambda) self-play of ``n`` episodes with optional restarts; returns (sum of
     |TD error|, updates). The presets choose their moves with their generated candidate kernels (the same
     choices, bit for bit, as the generic one)."""
-    kernel = _PRESET_BACKWARD.get(int(L[5]))
+    kernel = _PRESET_BACKWARD.get(preset_id(L))
     if kernel is not None:
         return kernel(W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, min_len, at,
                       rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves)

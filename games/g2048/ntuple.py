@@ -34,11 +34,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from engine.game import TdplayError
-from games.g2048._prefetch import prefetch
-from games.g2048.kernels import max_exp, mirror_cols, mirror_rows, move, transpose
+from games.g2048._prefetch import prefetch, table
+from games.g2048.kernels import max_exp, mirror_cols, mirror_rows, move, stage_of, transpose
 
 if TYPE_CHECKING:
     from engine.ntuple import NTupleNetwork
@@ -168,6 +169,28 @@ def board_symmetries(board: int) -> list[int]:
 # arrays); they live in the generated module ``_preset_kernels`` (``generate_preset_kernels()`` writes
 # it, a test checks it is current). Any other pattern set takes the generic array-driven path.
 PRESET_IDS = {name: i + 1 for i, name in enumerate(PRESETS)}
+# The layout's last element names the preset by its *type* (a one-element array of this dtype), so every
+# kernel is compiled once per preset with the choice of preset kernels made at compile time: a choice
+# made at run time inside the hot loops (an int among the arguments) halved the search's speed. Any
+# other pattern set has an int64 marker and takes the generic path.
+_MARKER_DTYPES = {1: np.int8, 2: np.int16, 3: np.int32, 4: np.uint8}
+_MARKER_IDS = {types.int8: 1, types.int16: 2, types.int32: 3, types.uint8: 4}
+
+
+def preset_marker(pid: int) -> np.ndarray:
+    """The layout's preset marker for preset id ``pid`` (0: the generic path)."""
+    return np.full(1, pid, _MARKER_DTYPES.get(pid, np.int64))
+
+
+def preset_id(L) -> int:
+    """The preset id of layout ``L`` (0: generic); inside a kernel a compile-time constant."""
+    return int(L[5][0])
+
+
+@overload(preset_id, inline="always")
+def _preset_id_typed(L):
+    pid = _MARKER_IDS.get(L[5].dtype, 0)
+    return lambda L: pid
 
 
 def _runs(p):
@@ -241,10 +264,13 @@ def generate_preset_kernels() -> str:
            'value_at<id>(W, buf, o) sums them in value<id>\'s order; learn_at<id>(W, buf, o, F, target, scale) is the\n'
            'plain TD step on them; candidates<id>(W, L, tbl, b, buf, base, afters, rews) is the learners\' greedy step\n'
            '(see games.g2048.learner: _candidates_generic and _learn_plain_generic are the same for any patterns);\n'
-           'td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC."""',
+           'td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC;\n'
+           'best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root\'s greedy decision and\n'
+           'leaf_value<id>(W, SB, SM, tbl, b) a search leaf\'s greedy value (ntuple.nt_best_move_staged and\n'
+           'nt_leaf_value_staged): W is one flat table, or a multi-stage net\'s (tables, size) with SB, SM."""',
            "import numpy as np", "from numba import njit", "",
-           "from games.g2048._prefetch import prefetch",
-           "from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, transpose", ""]
+           "from games.g2048._prefetch import prefetch, table",
+           "from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose", ""]
     syms = ["b", "h", "v", "hv", "tb", "th", "tv", "thv"]
     prologue = ["    h = mirror_cols(b)", "    v = mirror_rows(b)", "    hv = mirror_rows(h)",
                 "    tb = transpose(b)", "    th = transpose(h)", "    tv = transpose(v)", "    thv = transpose(hv)"]
@@ -296,6 +322,28 @@ def generate_preset_kernels() -> str:
                 f"        v = rews[j] + value_at{pid}(W, buf, base + j * {F})",
                 "        if v > best_v:", "            best_v = v", "            best = j",
                 "    return nl, best, best_v"]
+        moves = ["    t = transpose(b)", "    for d in range(4):",
+                 "        if d == 0:", "            x, rr = _rows(t, tbl, 0)", "            a = transpose(x)",
+                 "        elif d == 1:", "            a, rr = _rows(b, tbl, 1)",
+                 "        elif d == 2:", "            x, rr = _rows(t, tbl, 1)", "            a = transpose(x)",
+                 "        else:", "            a, rr = _rows(b, tbl, 0)"]
+        out += ["", "", "@njit(cache=True)", f"def best_move{pid}(W, SB, SM, tbl, b, buf, values):"] + moves + [
+                "        if a == b:", "            values[d] = -np.inf", "            continue",
+                "        values[d] = np.int64(rr)",
+                "        k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
+                f"        buf[{4 * F} + d] = k", f"        indices{pid}(a, buf, d * {F})", "        Wk = table(W, k)",
+                f"        for f in range(d * {F}, (d + 1) * {F}):", "            prefetch(Wk, buf[f])",
+                "    best = -1", "    best_v = -np.inf", "    for d in range(4):",
+                "        if values[d] != -np.inf:",
+                f"            values[d] = values[d] + value_at{pid}(table(W, buf[{4 * F} + d]), buf, d * {F})",
+                "            if values[d] > best_v:", "                best_v = values[d]", "                best = d",
+                "    return best, best_v"]
+        out += ["", "", "@njit(cache=True)", f"def leaf_value{pid}(W, SB, SM, tbl, b):", "    best = -1e300"] + moves + [
+                "        if a != b:",
+                "            k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
+                f"            v = np.int64(rr) + value{pid}(table(W, k), a)",
+                "            if v > best:", "                best = v",
+                "    return 0.0 if best == -1e300 else best"]
         out += ["", "", "@njit(cache=True, nogil=True)",
                 f"def td0_{pid}(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):"]
         out += ["    " + ln if ln else "" for ln in _TD0_TEMPLATE.format(pid=pid, F=F).splitlines()]
@@ -357,7 +405,7 @@ def _indices_generic(L, b, out, o):
 @njit(cache=True, inline="always")
 def nt_value(W, L, b):
     """V(b): the sum over the 8 symmetric images of ``b`` and every pattern (L: the net's layout)."""
-    pid = L[5]
+    pid = preset_id(L)
     if pid == 1:
         return _pk.value1(W, b)
     if pid == 2:
@@ -373,7 +421,7 @@ def nt_value(W, L, b):
 def nt_indices_at(L, b, out, o):
     """Flat weight indices of the 8*P active features of ``b`` into ``out[o:o + 8*P]`` (image k, pattern p
     at ``o + k*P + p``)."""
-    pid = L[5]
+    pid = preset_id(L)
     if pid == 1:
         _pk.indices1(b, out, o)
     elif pid == 2:
@@ -432,7 +480,7 @@ def nt_update(W, L, b, step, idx):
 def _sum_at(W, L, buf, o):
     """``nt_value`` of the features whose indices ``nt_indices_at`` wrote at ``buf[o:]`` (the presets'
     unrolled sums, else ``nt_value_at``): the same value, bit for bit."""
-    pid = L[5]
+    pid = preset_id(L)
     if pid == 1:
         return _pk.value_at1(W, buf, o)
     if pid == 2:
@@ -448,14 +496,14 @@ _ONE_STAGE = np.zeros(0, np.int64)     # a one-stage net seen as a staged one: n
 _ONE_TABLE = np.zeros(1, np.int64)     # ... and every stage on table 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def nt_best_move(W, L, tbl, b, buf, values):
     """The greedy decision at board ``b``: ``values[d]`` = r + V(afterstate) of move d (-inf if illegal),
     returns (best move or -1, its value), ties to the lowest move id. Every legal afterstate's feature
     indices are computed and their weights prefetched before any is summed, so the cache misses of the
     four afterstates overlap instead of following one another (``buf``: 32*P + 4 int64 scratch). The same
     values, bit for bit, as ``r + nt_value(W, L, a)``. (``nt_best_move_staged`` with one table.)"""
-    return nt_best_move_staged(W.reshape((1, W.shape[0])), L, _ONE_STAGE, _ONE_TABLE, tbl, b, buf, values)
+    return nt_best_move_staged(W, L, _ONE_STAGE, _ONE_TABLE, tbl, b, buf, values)
 
 
 @njit(cache=True)
@@ -485,27 +533,15 @@ def indices_batch(L, boards):
 # multi-stage nets: one full set of tables per stage, W of shape (tables, size)
 # ---------------------------------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def stage_of(SB, b):
-    """The stage of board ``b``: how many boundary exponents ``SB`` its largest exponent reaches."""
-    e = max_exp(b)
-    s = 0
-    for i in range(SB.shape[0]):
-        if e >= SB[i]:
-            s += 1
-    return s
-
-
-@njit(cache=True, inline="always")
 def nt_value_staged(W, L, SB, SM, b):
     """V(b) on its stage's tables: ``W[SM[stage]]`` (``SM`` maps a stage whose tables were never
     promoted to the last stage that has its own, which is what promotion would copy)."""
     return nt_value(W[SM[stage_of(SB, b)]], L, b)
 
 
-@njit(cache=True, inline="always")
-def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
-    """``nt_best_move`` on a multi-stage net: each afterstate valued on its own stage's table (``buf``:
-    32*P + 4 int64 scratch)."""
+@njit(cache=True)
+def _best_move_generic(W, L, SB, SM, tbl, b, buf, values):
+    """``nt_best_move_staged`` for any patterns (the array-driven kernels)."""
     F = 8 * L[3].shape[0]
     for d in range(4):
         a, r = move(b, d, tbl)
@@ -516,17 +552,71 @@ def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
         t = SM[stage_of(SB, a)]
         buf[4 * F + d] = t                          # the afterstate's table, after the indices
         nt_indices_at(L, a, buf, d * F)
+        Wt = table(W, t)
         for f in range(F):
-            prefetch(W[t], buf[d * F + f])
+            prefetch(Wt, buf[d * F + f])
     best = -1
     best_v = -np.inf
     for d in range(4):
         if values[d] != -np.inf:
-            values[d] = values[d] + _sum_at(W[buf[4 * F + d]], L, buf, d * F)
+            values[d] = values[d] + _sum_at(table(W, buf[4 * F + d]), L, buf, d * F)
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
     return best, best_v
+
+
+@njit(cache=True, inline="always")
+def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
+    """``nt_best_move`` on a multi-stage net (``W`` of shape (tables, size); a one-stage net's flat ``W`` with
+    no boundaries is the same decision): each afterstate valued on its own stage's table (``buf``: 32*P + 4
+    int64 scratch). A preset runs its own kernel (``_preset_kernels.best_move<id>``, its shifts
+    and sizes constants): deciding on the preset inside the loop instead halves the speed."""
+    pid = preset_id(L)
+    if pid == 1:
+        return _pk.best_move1(W, SB, SM, tbl, b, buf, values)
+    if pid == 2:
+        return _pk.best_move2(W, SB, SM, tbl, b, buf, values)
+    if pid == 3:
+        return _pk.best_move3(W, SB, SM, tbl, b, buf, values)
+    if pid == 4:
+        return _pk.best_move4(W, SB, SM, tbl, b, buf, values)
+    return _best_move_generic(W, L, SB, SM, tbl, b, buf, values)
+
+
+@njit(cache=True)
+def _leaf_value_generic(W, L, SB, SM, tbl, b):
+    best = -1e300
+    for d in range(4):
+        a, r = move(b, d, tbl)
+        if a != b:
+            v = r + nt_value(table(W, SM[stage_of(SB, a)]), L, a)
+            if v > best:
+                best = v
+    return 0.0 if best == -1e300 else best
+
+
+@njit(cache=True, inline="always")
+def nt_leaf_value_staged(W, L, SB, SM, tbl, b):
+    """A search leaf: the greedy value ``max_m r(m) + V(afterstate_m)`` of decision board ``b`` (0.0 if
+    it has no move), each afterstate on its stage's table; a preset runs its own kernel
+    (``_preset_kernels.leaf_value<id>``)."""
+    pid = preset_id(L)
+    if pid == 1:
+        return _pk.leaf_value1(W, SB, SM, tbl, b)
+    if pid == 2:
+        return _pk.leaf_value2(W, SB, SM, tbl, b)
+    if pid == 3:
+        return _pk.leaf_value3(W, SB, SM, tbl, b)
+    if pid == 4:
+        return _pk.leaf_value4(W, SB, SM, tbl, b)
+    return _leaf_value_generic(W, L, SB, SM, tbl, b)
+
+
+@njit(cache=True, inline="always")
+def nt_leaf_value(W, L, tbl, b):
+    """``nt_leaf_value_staged`` on a one-stage net."""
+    return nt_leaf_value_staged(W, L, _ONE_STAGE, _ONE_TABLE, tbl, b)
 
 
 @njit(cache=True)
@@ -563,7 +653,7 @@ class NTupleNet:
         src, mask, dst, nruns, offsets, self.size = expand(self.patterns)
         # generic=True forces the array-driven kernels even for a preset (tests compare the two)
         pid = 0 if generic else PRESET_IDS.get(feature_name(self.patterns)[7:-3], 0)
-        self._layout = (src, mask, dst, nruns, offsets, np.int64(pid))
+        self._layout = (src, mask, dst, nruns, offsets, preset_marker(pid))
         self.num_features = 8 * len(self.patterns)
         if self.stages:
             S = len(self.stages) + 1

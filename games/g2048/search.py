@@ -60,15 +60,19 @@ def generate_search_layers(max_ply: int = MAX_PLY) -> str:
            'The expectimax layers of games.g2048.search, one function per depth (no recursion, so that\n'
            'numba can cache every kernel)."""',
            "import numpy as np", "from numba import njit", "",
-           "from games.g2048.ntuple import nt_value, nt_value_staged", "",
+           "from games.g2048.ntuple import nt_leaf_value, nt_leaf_value_staged, nt_value, nt_value_staged", "",
            "NEG = -1e300", "_GOLD = np.uint64(0x9E3779B97F4A7C15)", "_U15 = np.uint64(15)",
            "EXPANDED, CACHE_HITS = 0, 1   # the counters in ``stats``: chance nodes expanded, cache hits", "",
            "", '@njit(cache=True, inline="always")', "def _slot(a, level, shift):",
            "    return np.int64(((a ^ np.uint64(level)) * _GOLD) >> shift)"]
     first = len(out)
     for k in range(1, max_ply + 1):
-        below = "nt_value(W, L, a)" if k == 1 else f"_chance{k - 1}(W, L, tbl, a, ck, cl, cv, shift, stats)"
-        out += ["", "", "@njit(cache=True)", f"def _dec{k}({args}):",
+        out += ["", "", '@njit(cache=True, inline="always")' if k == 1 else "@njit(cache=True)", f"def _dec{k}({args}):"]
+        if k == 1:
+            out.append("    return nt_leaf_value(W, L, tbl, b)")
+        else:
+            below = f"_chance{k - 1}(W, L, tbl, a, ck, cl, cv, shift, stats)"
+            out += [
                 "    best = NEG",
                 "    for d in range(4):",
                 "        a, r = move(b, d, tbl)",
@@ -108,6 +112,7 @@ def generate_search_layers(max_ply: int = MAX_PLY) -> str:
     for line in out[first:]:
         line = line.replace("_dec", "_sdec").replace("_chance", "_schance").replace("def after_value", "def staged_after_value")
         line = line.replace("nt_value(W, L, a)", "nt_value_staged(W, L, SB, SM, a)").replace("W, L, tbl,", "W, L, SB, SM, tbl,")
+        line = line.replace("nt_leaf_value(W, L, SB, SM, tbl, b)", "nt_leaf_value_staged(W, L, SB, SM, tbl, b)")
         staged.append(line)
     out += staged + [""]
     out.insert(4, "from games.g2048.kernels import P_TWO, move")
@@ -162,7 +167,7 @@ def downgrade(b, threshold):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def search_root(W, L, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, scores):
     """Best move (-1 if none) of decision board ``b`` searched ``limit[empty cells]`` plies deep (on
     its downgraded board when ``down`` > 0 applies); ``scores[d]`` gets each move's value (-inf if illegal).
@@ -189,7 +194,7 @@ def search_root(W, L, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, scores
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def search_root_staged(W, L, SB, SM, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, scores):
     """``search_root`` on a multi-stage net (``SB`` the boundary exponents, ``SM`` stage -> table)."""
     b = downgrade(b, down)

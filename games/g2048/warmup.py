@@ -1,12 +1,14 @@
 """Compile (or load from the cache) the 2048 kernels once, on tiny inputs: ``tdplay warmup``.
 
-The n-tuple kernels take the network's layout as a runtime argument (the preset networks, such as
-4x6patt, are chosen inside the compiled code), so a small network compiles the same code the
-shipped one runs. Each call takes the path a command takes (``play``, ``hint``, ``train`` with its
-TD(0), TC, TD(lambda) and backward variants, ``bench``), with the same argument types; the
-multi-stage (``stages=``) learners and search and a preset network's (``sj2014_4``) own kernels are
-compiled here too, so that neither a first training run nor the test suite pays for them; so is the
-packed model format's reader (the shipped model's).
+The n-tuple kernels take the network's layout as an argument whose last element names the preset by
+its type (``ntuple.preset_marker``): each preset network (4x6patt, the default and shipped one, ...) has
+its own compiled code, and every other pattern set shares the generic one. So the generic layout
+(a small custom network) and 4x6patt are both compiled here. Each call takes the path a command takes
+(``play``, ``hint``, ``train`` with its TD(0), TC, TD(lambda) and backward variants, ``bench``), with the
+same argument types; the multi-stage (``stages=``) learners and search and the preset networks' own
+kernels (``4x6patt``, and ``sj2014_4``, the small preset the tests use) are compiled here too, so that
+neither a first command nor the test suite pays for them; so is the packed model format's reader (the
+shipped model's).
 """
 from __future__ import annotations
 
@@ -35,9 +37,12 @@ def warmup(game) -> None:
     for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
         staged = NTupleLearner("0123 4567", stages="256,512", **kw)
         staged.play_episodes(2, 0)
-    # a preset network's own kernels (the preset is picked inside them): TD(0), TC and backward TC
-    for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
-        NTupleLearner("sj2014_4", **kw).play_episodes(1, 0)
+    # the preset networks' own kernels: TD(0), TC and backward TC (the shipped recipe), one-stage and staged
+    for patterns in ("sj2014_4", "4x6patt"):
+        for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
+            NTupleLearner(patterns, **kw).play_episodes(1, 0)
+    shipped = NTupleLearner("4x6patt", stages="16384,32768", lam=0.5, backward=True, restart=True, tc=True)
+    shipped.play_episodes(1, 0)
     # bench (b): the TD(0) kernel as it was before its optimisation
     one = np.zeros(1, np.float32)
     sc, ln, mx = (np.zeros(2, np.int64) for _ in range(3))
@@ -49,6 +54,10 @@ def warmup(game) -> None:
     NTupleExpectimax(net, Limits(depth=1), cache_bits=8).play(1, 0)    # bench --scores
     for ply in (1, 2, 3):                                            # a multi-stage net's search
         NTupleExpectimax(staged.net, Limits(depth=ply), cache_bits=8).scores(s.board)
+    for preset in (NTupleLearner("4x6patt").net, shipped.net):      # 4x6patt's search: one-stage, staged
+        for ply in (1, 2, 3):
+            NTupleExpectimax(preset, Limits(depth=ply), cache_bits=8).scores(s.board)
+        NTupleExpectimax(preset, Limits(depth=1), cache_bits=8).play(1, 0)
     import os
     import tempfile
     from games.g2048.model import load_model, save_model
