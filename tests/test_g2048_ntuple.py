@@ -234,6 +234,25 @@ def test_model_round_trip_and_refusals(tmp_path):
     save_model(str(tmp_path / "direct.npz"), net)
 
 
+def test_sparse_file_with_bad_indices_is_refused(tmp_path):
+    """The sparse16 reader scatters in one pass; an index that repeats or lies past the weights is
+    refused in one line, and a first gap of 0 (weight 0 stored) is read."""
+    net = NTupleNet(TINY)
+    net.weights[[0, 5, 300]] = [1.5, -2.0, 3.25]
+    good = tmp_path / "s.npz"
+    save_model(str(good), net, dtype="sparse16")
+    back, _ = load_model(str(good))
+    np.testing.assert_array_equal(back.weights, net.weights)
+    with np.load(str(good)) as z:
+        arrays = {k: z[k] for k in z.files}
+    assert arrays["index_gaps"].tolist() == [0, 5, 295]
+    for gaps in ([0, 0, 295], [0, 5, net.size]):
+        bad = tmp_path / "bad.npz"
+        np.savez(str(bad), **{**arrays, "index_gaps": np.array(gaps, np.uint32)})
+        with pytest.raises(TdplayError, match="lie outside"):
+            load_model(str(bad))
+
+
 def test_training_can_start_from_a_model_file(tmp_path):
     L = NTupleLearner(TINY)
     L.play_episodes(30, seed=1)

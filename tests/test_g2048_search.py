@@ -251,3 +251,25 @@ def test_ntuple_agent_takes_limit_downgrade_and_time(game, trained):
     for spec in (f"ntuple:model={path},ply=7", f"ntuple:model={path},limit=9", f"ntuple:model={path},time=-1"):
         with pytest.raises(TdplayError):
             load_agent(game, spec)
+
+
+def test_preset_search_equals_the_generic_path_bit_for_bit():
+    """A preset network runs its own compiled root and leaf kernels (the layout's marker type names the
+    preset); on the same weights the generic array-driven path gives the same scores to the last bit, at
+    every depth, one-stage and multi-stage."""
+    from games.g2048.ntuple import preset_id
+    rng = np.random.default_rng(5)
+    boards = [int(b) for b in B.random_boards_kernel(40, 3, B.TABLES)[::4]]
+    boards += [B.hex_to_board(h) for h in ("8700000000000012", "9830000000000121", "9812345600000000")]
+    for stages in ("", "256,512"):
+        size = NTupleNet("sj2014_4").size
+        # multi-stage: stages 0 and 1 promoted, stage 2 valued on stage 1's table
+        w = rng.normal(0, 50, (2, size) if stages else size).astype(np.float32)
+        fast = NTupleNet("sj2014_4", w.copy(), stages=stages)
+        slow = NTupleNet("sj2014_4", w.copy(), stages=stages, generic=True)
+        assert preset_id(fast.layout()) == 4 and preset_id(slow.layout()) == 0
+        for ply in (1, 2, 3):
+            a = NTupleExpectimax(fast, Limits(depth=ply), cache_bits=10)
+            b = NTupleExpectimax(slow, Limits(depth=ply), cache_bits=10)
+            for board in boards:
+                assert a.scores(board) == b.scores(board), (stages, ply)

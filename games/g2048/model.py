@@ -180,6 +180,23 @@ def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: 
     return tables.reshape(-1)
 
 
+@njit(cache=True)
+def _scatter_sparse(gaps: np.ndarray, values: np.ndarray, out: np.ndarray) -> bool:
+    """``out[cumsum(gaps)] = values`` in one pass (numpy's cumsum of 26 M uint32 gaps into int64 alone
+    took most of a second); False, with ``out`` partly written, if an index repeats (a zero gap after
+    the first) or lies outside ``out``."""
+    i = np.int64(0)
+    for k in range(gaps.shape[0]):
+        g = np.int64(gaps[k])
+        if g == 0 and k > 0:
+            return False
+        i += g
+        if i >= out.shape[0]:
+            return False
+        out[i] = values[k]
+    return True
+
+
 def _half_scale(weights: np.ndarray) -> float:
     """The power of two that float16 values are stored divided by: 1 while every weight fits float16's
     range (65,504), else the smallest power of two that brings the largest one within 60,000. A power of
@@ -285,14 +302,12 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             gaps, values = z["index_gaps"], z["values"]
             if gaps.shape != values.shape or gaps.dtype != np.uint32 or values.dtype != np.float16:
                 raise TdplayError(f"{path!r}: sparse weights are malformed")
-            idx = np.cumsum(gaps, dtype=np.int64)
-            if idx.size and (idx[-1] >= total or (idx.size > 1 and np.any(gaps[1:] == 0))):
-                raise TdplayError(f"{path!r}: sparse weight indices lie outside the {total} weights")
             fill = meta.get("fill", 0.0)            # files written before optimistic nets: 0
             if not isinstance(fill, (int, float)) or not np.isfinite(fill):
                 raise TdplayError(f"{path!r}: bad fill value {fill!r}")
             w = np.full(total, np.float32(fill), np.float32)
-            w[idx] = values if scale == 1.0 else values.astype(np.float32) * np.float32(scale)
+            if not _scatter_sparse(gaps, values.astype(np.float32) * np.float32(scale), w):
+                raise TdplayError(f"{path!r}: sparse weight indices lie outside the {total} weights")
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r}: weights unreadable, the file is truncated or corrupt ({type(e).__name__})") from None
     if w.dtype not in (np.float32, np.float16) or w.ndim != 1:

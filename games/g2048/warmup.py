@@ -7,8 +7,8 @@ its own compiled code, and every other pattern set shares the generic one. So th
 (``play``, ``hint``, ``train`` with its TD(0), TC, TD(lambda) and backward variants, ``bench``), with the
 same argument types; the multi-stage (``stages=``) learners and search and the preset networks' own
 kernels (``4x6patt``, and ``sj2014_4``, the small preset the tests use) are compiled here too, so that
-neither a first command nor the test suite pays for them; so is the packed model format's reader (the
-shipped model's).
+neither a first command nor the test suite pays for them; so are the model readers (packed, the
+shipped model's format, and sparse16).
 """
 from __future__ import annotations
 
@@ -64,6 +64,8 @@ def warmup(game) -> None:
     with tempfile.TemporaryDirectory() as folder:                    # the shipped model's packed format
         path = os.path.join(folder, "packed.npz")
         save_model(path, staged.net, dtype="packed", step=4.0)
+        load_model(path)
+        save_model(path, net, dtype="sparse16")                     # and the one-stage sparse reader
         load_model(path)
     for agent in (NTupleAgent(net, ply=2, cache_bits=8), HeuristicAgent()):
         agent.reset(game, 0, rng)
