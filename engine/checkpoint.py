@@ -1,8 +1,17 @@
 """Training checkpoints: one file holding everything a killed run needs to continue exactly.
 
-Written atomically (temp file + rename, so a kill never leaves half a checkpoint under the real name),
-read with ``torch.load(weights_only=True)`` (tensors and plain data only — never arbitrary pickles).
-Numpy arrays are stored as tensors and come back as numpy arrays.
+Written atomically (temp file + rename, so a kill never leaves half a checkpoint under the real name).
+Never an arbitrary pickle, in either of the two encodings of the same payload:
+
+- a learner whose state is numpy arrays and plain data (the n-tuple learners) is written as a zip of
+  ``.npy`` arrays plus the payload as JSON (``checkpoint.json``, each array replaced by its name), read
+  with ``allow_pickle=False``; torch is never imported for it (importing torch alone took 1.3 s of a
+  15 s 2048 training run);
+- a state holding torch tensors (the MLP learners, their optimisers) is written by ``torch.save`` and
+  read with ``torch.load(weights_only=True)``; numpy arrays in it are stored as tensors and come back
+  as numpy arrays.
+
+``load_checkpoint`` reads both, whichever the file is.
 """
 from __future__ import annotations
 
@@ -52,19 +61,103 @@ def git_revision() -> str:
         return "unknown"
 
 
+_JSON_MEMBER = "checkpoint.json"
+
+
+def _plain(obj: Any) -> bool:
+    """True if ``obj`` is numpy arrays and JSON data only (no torch tensors): the numpy encoding fits."""
+    if isinstance(obj, dict):
+        return all(_plain(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return all(_plain(v) for v in obj)
+    return obj is None or isinstance(obj, (np.ndarray, np.generic, bool, int, float, str))
+
+
+def _to_json(obj: Any, arrays: dict[str, np.ndarray]) -> Any:
+    """``obj`` with every array moved into ``arrays`` and replaced by ``{"__ndarray__": name}``."""
+    if isinstance(obj, np.ndarray):
+        name = f"a{len(arrays)}"
+        arrays[name] = np.ascontiguousarray(obj)
+        return {"__ndarray__": name}
+    if isinstance(obj, dict):
+        return {str(k): _to_json(v, arrays) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_to_json(v, arrays) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _from_json(obj: Any, arrays: Any) -> Any:
+    if isinstance(obj, dict):
+        if set(obj) == {"__ndarray__"}:
+            return arrays[obj["__ndarray__"]]
+        return {k: _from_json(v, arrays) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_from_json(v, arrays) for v in obj]
+    return obj
+
+
+def _write_numpy(f, payload: dict[str, Any]) -> None:
+    import zipfile
+    arrays: dict[str, np.ndarray] = {}
+    header = _to_json(payload, arrays)
+    with zipfile.ZipFile(f, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
+        z.writestr(_JSON_MEMBER, json.dumps(header))
+        for name, a in arrays.items():
+            with z.open(f"{name}.npy", "w", force_zip64=True) as out:
+                np.lib.format.write_array(out, a, allow_pickle=False)
+
+
+def _read_numpy(path: str) -> Any:
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            header = json.loads(z.read(_JSON_MEMBER))
+            arrays: dict[str, np.ndarray] = {}
+
+            def collect(obj: Any) -> None:
+                if isinstance(obj, dict):
+                    if set(obj) == {"__ndarray__"}:
+                        with z.open(f"{obj['__ndarray__']}.npy") as member:
+                            arrays[obj["__ndarray__"]] = np.lib.format.read_array(member, allow_pickle=False)
+                        return
+                    for v in obj.values():
+                        collect(v)
+                elif isinstance(obj, list):
+                    for v in obj:
+                        collect(v)
+            collect(header)
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError) as e:
+        raise ModelFileError(f"{path}: unreadable or corrupt checkpoint ({type(e).__name__})") from None
+    return _from_json(header, arrays)
+
+
+def _is_numpy_checkpoint(path: str) -> bool:
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            return _JSON_MEMBER in z.namelist()
+    except (zipfile.BadZipFile, OSError):
+        return False
+
+
 def save_checkpoint(path: str, *, game: str, encoder: str, games_played: int, chunks_done: int,
                     config: dict[str, Any], learner_state: dict[str, Any], extra: dict[str, Any] | None = None) -> None:
-    import torch
     payload = {
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "game": game, "encoder": encoder,
         "games_played": int(games_played), "chunks_done": int(chunks_done),
         "config": json.dumps(config, sort_keys=True), "git_revision": git_revision(),
-        "learner": _pack(learner_state), "extra": json.dumps(extra or {}),
+        "learner": learner_state, "extra": json.dumps(extra or {}),
     }
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "wb") as f:
-        torch.save(payload, f)
+        if _plain(learner_state):
+            _write_numpy(f, payload)
+        else:
+            import torch
+            torch.save({**payload, "learner": _pack(learner_state)}, f)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -72,7 +165,8 @@ def save_checkpoint(path: str, *, game: str, encoder: str, games_played: int, ch
 
 def load_checkpoint(path: str, *, game: str | None = None, encoder: str | None = None) -> dict[str, Any]:
     """Read and validate a checkpoint; refuses foreign, truncated and other-game/encoder files clearly."""
-    payload = safe_torch_load(path)
+    numpy_file = os.path.isfile(path) and _is_numpy_checkpoint(path)
+    payload = _read_numpy(path) if numpy_file else safe_torch_load(path)
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise ModelFileError(f"{path}: not a tdplay training checkpoint")
     if payload.get("version") != CHECKPOINT_VERSION:
@@ -84,5 +178,6 @@ def load_checkpoint(path: str, *, game: str | None = None, encoder: str | None =
     payload = dict(payload)
     payload["config"] = json.loads(payload["config"])
     payload["extra"] = json.loads(payload["extra"])
-    payload["learner"] = _unpack(payload["learner"])
+    if not numpy_file:
+        payload["learner"] = _unpack(payload["learner"])
     return payload

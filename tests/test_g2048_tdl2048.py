@@ -122,10 +122,14 @@ def test_convert_command_goes_both_ways_exactly(tmp_path):
 def test_side_by_side_runs_both_and_reports_the_ratio(tmp_path, capsys):
     """A stand-in for TDL2048's binary that prints its summary line; tdplay is stood in for too."""
     fake = tmp_path / "tdl2048"
-    fake.write_text("#!/bin/sh\necho 'summary 10ms'\necho 'total:    avg=1234 max=2000 tile=128'\n")
+    fake.write_text("#!/bin/sh\necho 'summary 10ms'\necho 'total:    avg=1234 max=2000 tile=128'\n"
+                    "echo 'tile     count   score    move     rate      win'\n"
+                    "echo '64           2     800      90   40.00%  100.00%'\n"
+                    "echo '128          3    1500     130   60.00%   60.00%'\n")
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
     ours = tmp_path / "tdplay"
-    ours.write_text("#!/bin/sh\necho 'm.npz at 1-ply: 5 games'\necho '  average score 1,500 ± 10 (95% CI)'\n")
+    ours.write_text("#!/bin/sh\necho 'm.npz at 1-ply: 5 games'\necho '  average score 1,500 ± 10 (95% CI)'\n"
+                    "echo '  1,000 moves, 9,000 moves/s wall (1 worker), 9,100 per CPU second; 0.1 s; seed 7'\n")
     ours.chmod(ours.stat().st_mode | stat.S_IEXEC)
     npz = str(tmp_path / "m.npz")
     save_model(npz, small_net())
@@ -133,6 +137,8 @@ def test_side_by_side_runs_both_and_reports_the_ratio(tmp_path, capsys):
     assert [r["seed"] for r in rows] == [7, 8]
     assert all(r["tdl2048_average"] == 1234 and r["tdplay_average"] == 1500 for r in rows)
     assert all(r["tdplay_cpu_s"] >= 0 and r["tdl2048_cpu_s"] >= 0 for r in rows)
-    assert "the CPU" in capsys.readouterr().out
+    assert all(r["tdplay_moves"] == 1000 and r["tdl2048_moves"] == 2 * 90 + 3 * 130 for r in rows)
+    out = capsys.readouterr().out
+    assert "the CPU" in out and "per move played" in out
     with pytest.raises(TdplayError, match="not an executable"):
         side_by_side(npz, str(tmp_path / "missing"), 5, 1, 0, 1, [str(ours)])

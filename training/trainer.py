@@ -35,6 +35,30 @@ from engine.params import current_names
 from engine.checkpoint import load_checkpoint, save_checkpoint
 
 
+class ScalarWriter:
+    """TensorBoard scalars written with the tensorboard package's own event writer: torch is not imported
+    for it (a numpy learner's run never loads torch; its import alone took 1.3 s). ``purge_step`` is
+    written as a session start at that step, so a resumed run's TensorBoard drops the steps logged
+    after the checkpoint it resumed from, as torch's ``SummaryWriter(purge_step=)`` does."""
+
+    def __init__(self, folder: str, purge_step: int = 0):
+        from tensorboard.compat.proto.event_pb2 import Event, SessionLog
+        from tensorboard.compat.proto.summary_pb2 import Summary
+        from tensorboard.summary.writer.event_file_writer import EventFileWriter
+        os.makedirs(folder, exist_ok=True)
+        self._events = EventFileWriter(folder)
+        self._Event, self._Summary = Event, Summary
+        self._events.add_event(Event(step=int(purge_step), wall_time=time.time(),
+                                     session_log=SessionLog(status=SessionLog.START)))
+
+    def add_scalar(self, tag: str, value: float, step: int) -> None:
+        summary = self._Summary(value=[self._Summary.Value(tag=tag, simple_value=float(value))])
+        self._events.add_event(self._Event(step=int(step), wall_time=time.time(), summary=summary))
+
+    def close(self) -> None:
+        self._events.close()
+
+
 @dataclass
 class TrainConfig:
     games: int = 1000
@@ -156,8 +180,7 @@ class SelfPlayTrainer:
     def _tb(self):
         if self._writer is None and self.cfg.tensorboard:
             try:
-                from torch.utils.tensorboard import SummaryWriter
-                self._writer = SummaryWriter(os.path.join(self.out, "tb"), purge_step=self.games_played)
+                self._writer = ScalarWriter(os.path.join(self.out, "tb"), purge_step=self.games_played)
             except Exception:  # tensorboard missing or broken: CSV still has everything
                 self.cfg.tensorboard = False
         return self._writer

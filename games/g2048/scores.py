@@ -140,7 +140,7 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     label = f"{os.path.basename(model)} ({meta.get('encoder', '?')}) at {ply}-ply" + (
         f", limit {limit}" if limit else "") + (f", downgrade from {downgrade}" if downgrade else "")
     print(scores_summary(sc, me, label, services.mean_ci), file=f)
-    speed = (f"{moves / max(dw, 1e-9):,.0f} moves/s wall ({workers} worker{'s' * (workers > 1)}), "
+    speed = (f"{moves:,} moves, {moves / max(dw, 1e-9):,.0f} moves/s wall ({workers} worker{'s' * (workers > 1)}), "
              f"{moves / max(cpu, 1e-9):,.0f} per CPU second" if moves else "no new games played")
     print(f"  {speed}; {dw:.1f} s; seed {seed}" + (f"; games in {out}" if out else ""), file=f)
     return 0

@@ -34,6 +34,24 @@ def _tdl2048_average(out: str) -> float:
     return float(found[-1])
 
 
+def _tdl2048_moves(out: str) -> int:
+    """The moves TDL2048 played: its last tile table's rows, games times average moves a game."""
+    import re
+    tables = out.split("tile     count")
+    if len(tables) < 2:
+        raise TdplayError("TDL2048 printed no tile table; is it TDL2048's binary?")
+    rows = re.findall(r"^\s*\d+\s+(\d+)\s+\d+\s+(\d+)\s", tables[-1], flags=re.M)
+    return sum(int(count) * int(moves) for count, moves in rows)
+
+
+def _tdplay_moves(out: str) -> int:
+    import re
+    found = re.findall(r"([\d,]+) moves, ", out)
+    if not found:
+        raise TdplayError("tdplay printed no move count")
+    return int(found[-1].replace(",", ""))
+
+
 def _tdplay_average(out: str) -> float:
     import re
     found = re.findall(r"average score ([\d,]+)", out)
@@ -69,16 +87,21 @@ def side_by_side(model: str, binary: str, games: int, ply: int, seed: int, round
             theirs_cpu, theirs_out = _run_measured([binary, "-n", *net.pattern_string.split(), "-i", weights,
                                                     "-e", f"{games}x1", "-d", f"{ply}p", "-s", str(s)])
             row = {"round": r + 1, "seed": s, "tdplay_cpu_s": ours_cpu, "tdl2048_cpu_s": theirs_cpu,
-                   "tdplay_average": _tdplay_average(ours_out), "tdl2048_average": _tdl2048_average(theirs_out)}
+                   "tdplay_average": _tdplay_average(ours_out), "tdl2048_average": _tdl2048_average(theirs_out),
+                   "tdplay_moves": _tdplay_moves(ours_out), "tdl2048_moves": _tdl2048_moves(theirs_out)}
+            row["per_move"] = (ours_cpu / max(row["tdplay_moves"], 1)) / max(theirs_cpu / max(row["tdl2048_moves"], 1), 1e-12)
             rows.append(row)
-            print(f"round {r + 1} (seed {s}): tdplay {ours_cpu:.2f} CPU s, average {row['tdplay_average']:,.0f}; "
-                  f"TDL2048 {theirs_cpu:.2f} CPU s, average {row['tdl2048_average']:,.0f}; "
-                  f"tdplay takes x{ours_cpu / max(theirs_cpu, 1e-9):.2f} the CPU", file=f, flush=True)
+            print(f"round {r + 1} (seed {s}): tdplay {ours_cpu:.2f} CPU s, {row['tdplay_moves']:,} moves, average "
+                  f"{row['tdplay_average']:,.0f}; TDL2048 {theirs_cpu:.2f} CPU s, {row['tdl2048_moves']:,} moves, average "
+                  f"{row['tdl2048_average']:,.0f}; tdplay takes x{ours_cpu / max(theirs_cpu, 1e-9):.2f} the CPU, "
+                  f"x{row['per_move']:.2f} per move", file=f, flush=True)
         import statistics
         ratios = sorted(r["tdplay_cpu_s"] / max(r["tdl2048_cpu_s"], 1e-9) for r in rows)
+        per_move = sorted(r["per_move"] for r in rows)
         print(f"{games} games at {ply}-ply, {rounds} rounds: tdplay takes x{statistics.median(ratios):.2f} "
-              f"TDL2048's CPU time (median; range x{ratios[0]:.2f}-x{ratios[-1]:.2f}); whole processes, "
-              f"the same weights", file=f)
+              f"TDL2048's CPU time (median; range x{ratios[0]:.2f}-x{ratios[-1]:.2f}), x{statistics.median(per_move):.2f} "
+              f"per move played (x{per_move[0]:.2f}-x{per_move[-1]:.2f}: the two programs' games differ after a "
+              f"while, and with them their lengths); whole processes, the same weights", file=f)
         return rows
     finally:
         shutil.rmtree(folder, ignore_errors=True)
