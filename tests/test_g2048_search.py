@@ -254,22 +254,22 @@ def test_ntuple_agent_takes_limit_downgrade_and_time(game, trained):
 
 
 def test_preset_search_equals_the_generic_path_bit_for_bit():
-    """A preset network runs its own compiled root and leaf kernels (the layout's marker type names the
-    preset); on the same weights the generic array-driven path gives the same scores to the last bit, at
-    every depth, one-stage and multi-stage."""
+    """4x6patt runs its own compiled root and leaf kernels (its layout's marker type names it), the other
+    presets theirs chosen at run time; on the same weights the generic array-driven path gives the same
+    scores to the last bit, at every depth, one-stage and multi-stage."""
     from games.g2048.ntuple import preset_id
-    rng = np.random.default_rng(5)
     boards = [int(b) for b in B.random_boards_kernel(40, 3, B.TABLES)[::4]]
     boards += [B.hex_to_board(h) for h in ("8700000000000012", "9830000000000121", "9812345600000000")]
-    for stages in ("", "256,512"):
-        size = NTupleNet("sj2014_4").size
+    for patterns, pid in (("4x6patt", 1), ("sj2014_4", 4)):
+        size = NTupleNet(patterns).size
+        w = ((np.arange(size, dtype=np.uint32) * np.uint32(2654435761)) % np.uint32(2001)).astype(np.float32) / 8 - 125
         # multi-stage: stages 0 and 1 promoted, stage 2 valued on stage 1's table
-        w = rng.normal(0, 50, (2, size) if stages else size).astype(np.float32)
-        fast = NTupleNet("sj2014_4", w.copy(), stages=stages)
-        slow = NTupleNet("sj2014_4", w.copy(), stages=stages, generic=True)
-        assert preset_id(fast.layout()) == 4 and preset_id(slow.layout()) == 0
-        for ply in (1, 2, 3):
-            a = NTupleExpectimax(fast, Limits(depth=ply), cache_bits=10)
-            b = NTupleExpectimax(slow, Limits(depth=ply), cache_bits=10)
-            for board in boards:
-                assert a.scores(board) == b.scores(board), (stages, ply)
+        for stages, weights in (("", w), ("256,512", np.stack([w, w[::-1]]))):
+            fast = NTupleNet(patterns, weights, stages=stages)
+            slow = NTupleNet(patterns, weights, stages=stages, generic=True)
+            assert preset_id(fast.layout()) == pid and preset_id(slow.layout()) == 0
+            for ply in (1, 2, 3):
+                a = NTupleExpectimax(fast, Limits(depth=ply), cache_bits=10)
+                b = NTupleExpectimax(slow, Limits(depth=ply), cache_bits=10)
+                for board in boards:
+                    assert a.scores(board) == b.scores(board), (patterns, stages, ply)

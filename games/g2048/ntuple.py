@@ -169,12 +169,14 @@ def board_symmetries(board: int) -> list[int]:
 # arrays); they live in the generated module ``_preset_kernels`` (``generate_preset_kernels()`` writes
 # it, a test checks it is current). Any other pattern set takes the generic array-driven path.
 PRESET_IDS = {name: i + 1 for i, name in enumerate(PRESETS)}
-# The layout's last element names the preset by its *type* (a one-element array of this dtype), so every
-# kernel is compiled once per preset with the choice of preset kernels made at compile time: a choice
-# made at run time inside the hot loops (an int among the arguments) halved the search's speed. Any
-# other pattern set has an int64 marker and takes the generic path.
-_MARKER_DTYPES = {1: np.int8, 2: np.int16, 3: np.int32, 4: np.uint8}
-_MARKER_IDS = {types.int8: 1, types.int16: 2, types.int32: 3, types.uint8: 4}
+# The layout's last element is the preset marker, a one-element array holding the preset id. For 4x6patt,
+# the default and shipped network, its dtype (int8) names the preset, so every kernel is compiled once
+# for 4x6patt with the choice of preset kernels made at compile time: a choice made at run time inside
+# the hot loops (the id among the arguments) halved the search's speed. The other presets and any
+# pattern set share one compiled path (an int64 marker) that reads the id at run time, so that they do
+# not each compile every kernel again.
+_MARKER_DTYPES = {1: np.int8}
+_MARKER_IDS = {types.int8: 1}
 
 
 def preset_marker(pid: int) -> np.ndarray:
@@ -183,13 +185,15 @@ def preset_marker(pid: int) -> np.ndarray:
 
 
 def preset_id(L) -> int:
-    """The preset id of layout ``L`` (0: generic); inside a kernel a compile-time constant."""
+    """The preset id of layout ``L`` (0: generic); inside a kernel a compile-time constant for 4x6patt."""
     return int(L[5][0])
 
 
 @overload(preset_id, inline="always")
 def _preset_id_typed(L):
-    pid = _MARKER_IDS.get(L[5].dtype, 0)
+    pid = _MARKER_IDS.get(L[5].dtype)
+    if pid is None:
+        return lambda L: L[5][0]
     return lambda L: pid
 
 

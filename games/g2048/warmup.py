@@ -1,14 +1,14 @@
 """Compile (or load from the cache) the 2048 kernels once, on tiny inputs: ``tdplay warmup``.
 
-The n-tuple kernels take the network's layout as an argument whose last element names the preset by
-its type (``ntuple.preset_marker``): each preset network (4x6patt, the default and shipped one, ...) has
-its own compiled code, and every other pattern set shares the generic one. So the generic layout
-(a small custom network) and 4x6patt are both compiled here. Each call takes the path a command takes
-(``play``, ``hint``, ``train`` with its TD(0), TC, TD(lambda) and backward variants, ``bench``), with the
-same argument types; the multi-stage (``stages=``) learners and search and the preset networks' own
-kernels (``4x6patt``, and ``sj2014_4``, the small preset the tests use) are compiled here too, so that
-neither a first command nor the test suite pays for them; so are the model readers (packed, the
-shipped model's format, and sparse16).
+The n-tuple kernels take the network's layout as an argument whose last element marks the preset
+(``ntuple.preset_marker``): 4x6patt, the default and shipped network, has its own compiled code (its
+marker's type names it); every other pattern set, presets included, shares the generic one, which
+picks the preset kernels at run time. So a small custom network and 4x6patt are both compiled here. Each
+call takes the path a command takes (``play``, ``hint``, ``train`` with its TD(0), TC, TD(lambda) and
+backward variants, ``bench``), with the same argument types; the multi-stage (``stages=``) learners and
+search and the preset networks' own learner kernels (``4x6patt``, and ``sj2014_4``, the small preset
+the tests use) are compiled here too, so that neither a first command nor the test suite pays for
+them; so are the model readers (packed, the shipped model's format, and sparse16).
 """
 from __future__ import annotations
 
