@@ -110,36 +110,26 @@ def _write_numpy(f, payload: dict[str, Any]) -> None:
 
 
 def _read_numpy(path: str) -> Any:
+    """The payload of a numpy-encoded checkpoint, or None if ``path`` is not one (no JSON member)."""
     import zipfile
     try:
-        with zipfile.ZipFile(path) as z:
-            header = json.loads(z.read(_JSON_MEMBER))
-            arrays: dict[str, np.ndarray] = {}
-
-            def collect(obj: Any) -> None:
-                if isinstance(obj, dict):
-                    if set(obj) == {"__ndarray__"}:
-                        with z.open(f"{obj['__ndarray__']}.npy") as member:
-                            arrays[obj["__ndarray__"]] = np.lib.format.read_array(member, allow_pickle=False)
-                        return
-                    for v in obj.values():
-                        collect(v)
-                elif isinstance(obj, list):
-                    for v in obj:
-                        collect(v)
-            collect(header)
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError) as e:
-        raise ModelFileError(f"{path}: unreadable or corrupt checkpoint ({type(e).__name__})") from None
-    return _from_json(header, arrays)
-
-
-def _is_numpy_checkpoint(path: str) -> bool:
-    import zipfile
-    try:
-        with zipfile.ZipFile(path) as z:
-            return _JSON_MEMBER in z.namelist()
+        z = zipfile.ZipFile(path)
     except (zipfile.BadZipFile, OSError):
-        return False
+        return None
+    with z:
+        names = z.namelist()
+        if _JSON_MEMBER not in names:
+            return None
+        try:
+            header = json.loads(z.read(_JSON_MEMBER))
+            arrays = {}
+            for name in names:
+                if name.endswith(".npy"):
+                    with z.open(name) as member:
+                        arrays[name[:-4]] = np.lib.format.read_array(member, allow_pickle=False)
+            return _from_json(header, arrays)
+        except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError) as e:
+            raise ModelFileError(f"{path}: unreadable or corrupt checkpoint ({type(e).__name__})") from None
 
 
 def save_checkpoint(path: str, *, game: str, encoder: str, games_played: int, chunks_done: int,
@@ -165,8 +155,10 @@ def save_checkpoint(path: str, *, game: str, encoder: str, games_played: int, ch
 
 def load_checkpoint(path: str, *, game: str | None = None, encoder: str | None = None) -> dict[str, Any]:
     """Read and validate a checkpoint; refuses foreign, truncated and other-game/encoder files clearly."""
-    numpy_file = os.path.isfile(path) and _is_numpy_checkpoint(path)
-    payload = _read_numpy(path) if numpy_file else safe_torch_load(path)
+    payload = _read_numpy(path) if os.path.isfile(path) else None
+    numpy_file = payload is not None
+    if not numpy_file:
+        payload = safe_torch_load(path)
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise ModelFileError(f"{path}: not a tdplay training checkpoint")
     if payload.get("version") != CHECKPOINT_VERSION:

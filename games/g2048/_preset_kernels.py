@@ -143,8 +143,8 @@ def learn_at1(W, buf, o, F, target, scale):
 
 @njit(cache=True, inline="always")
 def candidates1(W, L, tbl, b, buf, base, afters, rews):
-    t = transpose(b)
     nl = 0
+    t = transpose(b)
     for d in range(4):
         if d == 0:
             x, rr = _rows(t, tbl, 0)
@@ -465,8 +465,8 @@ def learn_at2(W, buf, o, F, target, scale):
 
 @njit(cache=True, inline="always")
 def candidates2(W, L, tbl, b, buf, base, afters, rews):
-    t = transpose(b)
     nl = 0
+    t = transpose(b)
     for d in range(4):
         if d == 0:
             x, rr = _rows(t, tbl, 0)
@@ -719,8 +719,8 @@ def learn_at3(W, buf, o, F, target, scale):
 
 @njit(cache=True, inline="always")
 def candidates3(W, L, tbl, b, buf, base, afters, rews):
-    t = transpose(b)
     nl = 0
+    t = transpose(b)
     for d in range(4):
         if d == 0:
             x, rr = _rows(t, tbl, 0)
@@ -990,8 +990,8 @@ def learn_at4(W, buf, o, F, target, scale):
 
 @njit(cache=True, inline="always")
 def candidates4(W, L, tbl, b, buf, base, afters, rews):
-    t = transpose(b)
     nl = 0
+    t = transpose(b)
     for d in range(4):
         if d == 0:
             x, rr = _rows(t, tbl, 0)

@@ -72,11 +72,11 @@ from numba import njit
 
 from engine.game import TdplayError
 from engine.learner import EpisodeStats
-from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, transpose
+from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, stage_of, transpose
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
 from games.g2048.ntuple import (NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at, parse_stages, preset_id,
-                                stage_of, stages_string)
+                                stages_string)
 
 
 @njit(cache=True, inline="always")

@@ -39,7 +39,7 @@ from numba.extending import overload
 
 from engine.game import TdplayError
 from games.g2048._prefetch import prefetch, table
-from games.g2048.kernels import max_exp, mirror_cols, mirror_rows, move, stage_of, transpose
+from games.g2048.kernels import mirror_cols, mirror_rows, move, stage_of, transpose
 
 if TYPE_CHECKING:
     from engine.ntuple import NTupleNetwork
@@ -312,12 +312,14 @@ def generate_preset_kernels() -> str:
                 "    s32 = np.float32(scale * (target - v))"]
         out += [f"    W[buf[o + {f}]] += s32" for f in range(F)]
         out += ["    return abs(target - v)"]
+        # the four moves' afterstates ``a`` and rewards ``rr`` of board ``b`` (one transpose shared by up/down)
+        moves = ["    t = transpose(b)", "    for d in range(4):",
+                 "        if d == 0:", "            x, rr = _rows(t, tbl, 0)", "            a = transpose(x)",
+                 "        elif d == 1:", "            a, rr = _rows(b, tbl, 1)",
+                 "        elif d == 2:", "            x, rr = _rows(t, tbl, 1)", "            a = transpose(x)",
+                 "        else:", "            a, rr = _rows(b, tbl, 0)"]
         out += ["", "", '@njit(cache=True, inline="always")', f"def candidates{pid}(W, L, tbl, b, buf, base, afters, rews):",
-                "    t = transpose(b)", "    nl = 0", "    for d in range(4):",
-                "        if d == 0:", "            x, rr = _rows(t, tbl, 0)", "            a = transpose(x)",
-                "        elif d == 1:", "            a, rr = _rows(b, tbl, 1)",
-                "        elif d == 2:", "            x, rr = _rows(t, tbl, 1)", "            a = transpose(x)",
-                "        else:", "            a, rr = _rows(b, tbl, 0)",
+                "    nl = 0"] + moves + [
                 "        if a != b:", "            afters[nl] = a", "            rews[nl] = np.int64(rr)",
                 f"            o = base + nl * {F}", f"            indices{pid}(a, buf, o)",
                 f"            for f in range({F}):", "                prefetch(W, buf[o + f])",
@@ -326,11 +328,6 @@ def generate_preset_kernels() -> str:
                 f"        v = rews[j] + value_at{pid}(W, buf, base + j * {F})",
                 "        if v > best_v:", "            best_v = v", "            best = j",
                 "    return nl, best, best_v"]
-        moves = ["    t = transpose(b)", "    for d in range(4):",
-                 "        if d == 0:", "            x, rr = _rows(t, tbl, 0)", "            a = transpose(x)",
-                 "        elif d == 1:", "            a, rr = _rows(b, tbl, 1)",
-                 "        elif d == 2:", "            x, rr = _rows(t, tbl, 1)", "            a = transpose(x)",
-                 "        else:", "            a, rr = _rows(b, tbl, 0)"]
         out += ["", "", "@njit(cache=True)", f"def best_move{pid}(W, SB, SM, tbl, b, buf, values):"] + moves + [
                 "        if a == b:", "            values[d] = -np.inf", "            continue",
                 "        values[d] = np.int64(rr)",

@@ -40,7 +40,8 @@ def warmup(game) -> None:
     # the preset networks' own kernels: TD(0), TC and backward TC (the shipped recipe), one-stage and staged
     for patterns in ("sj2014_4", "4x6patt"):
         for kw in (dict(), dict(tc=True), dict(lam=0.5, backward=True, restart=True, tc=True)):
-            NTupleLearner(patterns, **kw).play_episodes(1, 0)
+            preset = NTupleLearner(patterns, **kw)
+            preset.play_episodes(1, 0)
     shipped = NTupleLearner("4x6patt", stages="16384,32768", lam=0.5, backward=True, restart=True, tc=True)
     shipped.play_episodes(1, 0)
     # bench (b): the TD(0) kernel as it was before its optimisation
@@ -54,10 +55,10 @@ def warmup(game) -> None:
     NTupleExpectimax(net, Limits(depth=1), cache_bits=8).play(1, 0)    # bench --scores
     for ply in (1, 2, 3):                                            # a multi-stage net's search
         NTupleExpectimax(staged.net, Limits(depth=ply), cache_bits=8).scores(s.board)
-    for preset in (NTupleLearner("4x6patt").net, shipped.net):      # 4x6patt's search: one-stage, staged
+    for four_six in (preset.net, shipped.net):                  # 4x6patt's search: one-stage, staged
         for ply in (1, 2, 3):
-            NTupleExpectimax(preset, Limits(depth=ply), cache_bits=8).scores(s.board)
-        NTupleExpectimax(preset, Limits(depth=1), cache_bits=8).play(1, 0)
+            NTupleExpectimax(four_six, Limits(depth=ply), cache_bits=8).scores(s.board)
+        NTupleExpectimax(four_six, Limits(depth=1), cache_bits=8).play(1, 0)
     import os
     import tempfile
     from games.g2048.model import load_model, save_model
