@@ -235,8 +235,8 @@ def test_model_round_trip_and_refusals(tmp_path):
 
 
 def test_sparse_file_with_bad_indices_is_refused(tmp_path):
-    """The sparse16 reader scatters in one pass; an index that repeats or lies past the weights is
-    refused in one line, and a first gap of 0 (weight 0 stored) is read."""
+    """The sparse16 reader scatters in one pass; an index that repeats or lies past the weights, or a
+    stored value that is not finite, is refused in one line, and a first gap of 0 (weight 0 stored) is read."""
     net = NTupleNet(TINY)
     net.weights[[0, 5, 300]] = [1.5, -2.0, 3.25]
     good = tmp_path / "s.npz"
@@ -250,6 +250,11 @@ def test_sparse_file_with_bad_indices_is_refused(tmp_path):
         bad = tmp_path / "bad.npz"
         np.savez(str(bad), **{**arrays, "index_gaps": np.array(gaps, np.uint32)})
         with pytest.raises(TdplayError, match="lie outside"):
+            load_model(str(bad))
+    for value in (np.inf, np.nan):              # checked as the values are scattered, not after
+        bad = tmp_path / "nan.npz"
+        np.savez(str(bad), **{**arrays, "values": np.array([1.5, value, 3.25], np.float16)})
+        with pytest.raises(TdplayError, match="NaN or infinity"):
             load_model(str(bad))
 
 

@@ -273,3 +273,16 @@ def test_preset_search_equals_the_generic_path_bit_for_bit():
                 b = NTupleExpectimax(slow, Limits(depth=ply), cache_bits=10)
                 for board in boards:
                     assert a.scores(board) == b.scores(board), (patterns, stages, ply)
+
+
+def test_greedy_game_loop_plays_the_games_of_the_general_loop(trained):
+    """A 1-ply run without downgrading plays in a loop of its own around the root's greedy decision; a
+    downgrade threshold no board reaches sends the same games through the general root: the same
+    scores, lengths and top tiles, one-stage and multi-stage."""
+    L, _ = trained
+    for net in (L.net, NTupleNet(SMALL, np.stack([L.net.weights, L.net.weights * 0.5]), stages="1024")):
+        greedy = NTupleExpectimax(net, Limits(depth=1), cache_bits=10).play(12, 7)
+        general = NTupleExpectimax(net, Limits(depth=1), cache_bits=10, downgrade=1 << 40).play(12, 7)
+        for x, y in zip(greedy, general):
+            np.testing.assert_array_equal(x, y)
+        assert greedy[1].sum() > 12 * 50                       # real games were played

@@ -425,9 +425,7 @@ def plot_learning_curve(metrics_path: str, eval_path: str, png: str, one_player:
     mean |TD error| and the moves per game, each with its moving mean when there are many chunks."""
     if not os.path.exists(metrics_path):
         return
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure     # no pyplot: its import alone cost 0.4 s of a short run
     from matplotlib.ticker import MaxNLocator, StrMethodFormatter
     with open(metrics_path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -449,7 +447,8 @@ def plot_learning_curve(metrics_path: str, eval_path: str, png: str, one_player:
                ("mean_length", "game length per chunk", "moves per game")]
     cols = 2 if len(panels) == 4 else len(panels)
     nrows = (len(panels) + cols - 1) // cols
-    fig, axes = plt.subplots(nrows, cols, figsize=(4.6 * cols, 3.6 * nrows), squeeze=False)
+    fig = Figure(figsize=(4.6 * cols, 3.6 * nrows))
+    axes = fig.subplots(nrows, cols, squeeze=False)
     few = len(rows) <= 30                     # a handful of chunks: show the points themselves
     k = max(1, len(rows) // 50)
     for ax, panel in zip(axes.flat, panels):
@@ -490,4 +489,3 @@ def plot_learning_curve(metrics_path: str, eval_path: str, png: str, one_player:
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(png, dpi=100)
-    plt.close(fig)

@@ -41,7 +41,8 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
+from games.g2048.ntuple import (NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string,
+                                weight_array)
 from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
 
 FORMAT = "tdplay-ntuple"
@@ -172,7 +173,7 @@ def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: 
     nbytes = (counts * np.maximum(np.arange(128) - 1, 0) + 7) // 8     # each class's packed stream
     if int(nbytes.sum()) != low_bits.size:
         raise ValueError("packed weights are truncated")
-    tables = np.empty((masks.shape[0], size), np.float32)
+    tables = weight_array((masks.shape[0], size))
     used = _unpack_kernel(masks, classes, low_bits, np.concatenate(([0], np.cumsum(nbytes)[:-1])).astype(np.int64),
                           fill, step, tables)
     if used != classes.size:
@@ -181,20 +182,35 @@ def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: 
 
 
 @njit(cache=True)
-def _scatter_sparse(gaps: np.ndarray, values: np.ndarray, out: np.ndarray) -> bool:
-    """``out[cumsum(gaps)] = values`` in one pass (numpy's cumsum of 26 M uint32 gaps into int64 alone
-    took most of a second); False, with ``out`` partly written, if an index repeats (a zero gap after
-    the first) or lies outside ``out``."""
+def _scatter_sparse(gaps: np.ndarray, halves: np.ndarray, lut: np.ndarray, fill: float, out: np.ndarray) -> int:
+    """``out`` = ``fill`` except ``out[cumsum(gaps)] = lut[halves]``, in one pass over ``out`` (``halves`` the
+    stored float16 values' bits, ``lut`` their float32 values scaled: numpy's cumsum of 26 M gaps into int64
+    and the float16 conversion took over a second between them). ``out`` comes zeroed: with ``fill`` 0 the
+    weights between stored ones are not written. Returns 0; 1, with ``out`` partly written, if an index
+    repeats (a zero gap after the first) or lies outside ``out``; 2 if a stored value is not finite."""
+    n = out.shape[0]
+    f = np.float32(fill)
     i = np.int64(0)
+    nxt = np.int64(0)                   # the first weight not written yet
     for k in range(gaps.shape[0]):
         g = np.int64(gaps[k])
         if g == 0 and k > 0:
-            return False
+            return 1
         i += g
-        if i >= out.shape[0]:
-            return False
-        out[i] = values[k]
-    return True
+        if i >= n:
+            return 1
+        v = lut[halves[k]]
+        if not np.isfinite(v):
+            return 2
+        if f != 0:
+            for j in range(nxt, i):
+                out[j] = f
+        out[i] = v
+        nxt = i + 1
+    if f != 0:
+        for j in range(nxt, n):
+            out[j] = f
+    return 0
 
 
 def _half_scale(weights: np.ndarray) -> float:
@@ -283,6 +299,7 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             raise TdplayError(f"{path!r}: bad stage tables {R!r} for stages {meta.get('stages')!r}")
     size = expand(pats)[5]                           # the tables' length, without allocating a net
     total = R * size
+    finite = False
     try:
         scale = meta.get("scale", 1.0)               # files of nets whose weights fit float16: 1
         if not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
@@ -305,16 +322,23 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             fill = meta.get("fill", 0.0)            # files written before optimistic nets: 0
             if not isinstance(fill, (int, float)) or not np.isfinite(fill):
                 raise TdplayError(f"{path!r}: bad fill value {fill!r}")
-            w = np.full(total, np.float32(fill), np.float32)
-            if not _scatter_sparse(gaps, values.astype(np.float32) * np.float32(scale), w):
+            w = weight_array(total)
+            with np.errstate(invalid="ignore"):     # the NaN bit patterns: refused only if used
+                lut = np.arange(1 << 16, dtype=np.uint32).astype(np.uint16).view(np.float16).astype(np.float32) \
+                    * np.float32(scale)              # every float16 bit pattern's weight
+            bad = _scatter_sparse(gaps, values.view(np.uint16), lut, float(fill), w)
+            if bad == 1:
                 raise TdplayError(f"{path!r}: sparse weight indices lie outside the {total} weights")
+            if bad == 2:
+                raise TdplayError(f"{path!r}: weights contain NaN or infinity")
+            finite = True                            # every stored weight checked, and the fill
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as e:
         raise TdplayError(f"{path!r}: weights unreadable, the file is truncated or corrupt ({type(e).__name__})") from None
     if w.dtype not in (np.float32, np.float16) or w.ndim != 1:
         raise TdplayError(f"{path!r}: weights must be a 1-D float32/float16 array, got {w.dtype} {w.shape}")
     if w.shape[0] != total or meta.get("size") != size:
         raise TdplayError(f"{path!r}: {w.shape[0]} weights, the patterns need {total}")
-    if not np.all(np.isfinite(w)):
+    if not finite and not np.all(np.isfinite(w)):
         raise TdplayError(f"{path!r}: weights contain NaN or infinity")
     if stages:
         return NTupleNet(pats, np.asarray(w, np.float32).reshape(R, size), stages=stages), meta

@@ -222,18 +222,29 @@ def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv
     """``play_games_kernel`` on a multi-stage net."""
     np.random.seed(seed)
     sc = np.zeros(4)
+    greedy = down <= 0 and limit.max() <= 1
     for g in range(n):
         b = new_board()
         score = 0
         steps = 0
-        while True:
-            d = search_root_staged(W, L, SB, SM, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
-            if d < 0:
-                break
-            a, r = move(b, d, tbl)
-            score += r
-            steps += 1
-            b = spawn(a)
+        if greedy:
+            while True:
+                d = nt_best_move_staged(W, L, SB, SM, tbl, b, buf, sc)[0]
+                if d < 0:
+                    break
+                a, r = move(b, d, tbl)
+                score += r
+                steps += 1
+                b = spawn(a)
+        else:
+            while True:
+                d = search_root_staged(W, L, SB, SM, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
+                if d < 0:
+                    break
+                a, r = move(b, d, tbl)
+                score += r
+                steps += 1
+                b = spawn(a)
         scores_out[g] = score
         moves_out[g] = steps
         maxexp_out[g] = max_exp(b)
@@ -242,21 +253,34 @@ def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv
 @njit(cache=True)
 def play_games_kernel(W, L, tbl, n, seed, limit, down, ck, cl, cv, shift, stats, buf, scores_out,
                       moves_out, maxexp_out):
-    """Play ``n`` games with ``search_root`` (bench / evaluation); the cache persists across them."""
+    """Play ``n`` games with ``search_root`` (bench / evaluation); the cache persists across them. A greedy
+    run (1 ply everywhere, no downgrading) has a loop of its own around the root's greedy decision: inside
+    the general loop the same decision ran about 1.5x slower (the deeper search's code around it)."""
     np.random.seed(seed)
     sc = np.zeros(4)
+    greedy = down <= 0 and limit.max() <= 1
     for g in range(n):
         b = new_board()
         score = 0
         steps = 0
-        while True:
-            d = search_root(W, L, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
-            if d < 0:
-                break
-            a, r = move(b, d, tbl)
-            score += r
-            steps += 1
-            b = spawn(a)
+        if greedy:
+            while True:
+                d = nt_best_move(W, L, tbl, b, buf, sc)[0]
+                if d < 0:
+                    break
+                a, r = move(b, d, tbl)
+                score += r
+                steps += 1
+                b = spawn(a)
+        else:
+            while True:
+                d = search_root(W, L, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
+                if d < 0:
+                    break
+                a, r = move(b, d, tbl)
+                score += r
+                steps += 1
+                b = spawn(a)
         scores_out[g] = score
         moves_out[g] = steps
         maxexp_out[g] = max_exp(b)
