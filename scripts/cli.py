@@ -222,6 +222,7 @@ def cmd_train(argv: list[str]) -> int:
                    help="game: the game's own learner (default); mlp: the generic torch TD(λ) learner on the "
                         "game's encoder ('tdplay train GAME --learner mlp --help' lists its settings)")
     p.add_argument("--no-tensorboard", action="store_true")
+    p.add_argument("--no-plot", action="store_true", help="no learning_curve.png (metrics.csv has its figures)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     if not 0 <= a.checkpoint_minutes < float("inf"):
@@ -267,6 +268,7 @@ def cmd_train(argv: list[str]) -> int:
     cfg.extra = {**cfg.extra, "learner": learner_kind}
     cfg.checkpoint_minutes = a.checkpoint_minutes
     cfg.tensorboard = not a.no_tensorboard
+    cfg.plot = not a.no_plot
     cfg.progress = not a.no_progress
     trainer = SelfPlayTrainer(game, learner, cfg, evaluation=evaluate_agent)
     try:

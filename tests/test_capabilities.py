@@ -140,6 +140,12 @@ def test_a_game_without_a_learner_trains_the_generic_mlp(tmp_path, capsys):
     assert main(["train", "tictactoe", "--games", "30", "--out", str(out), "--no-tensorboard", "--no-progress",
                  "--set", "hidden=8", "--set", "epsilon=0.2", "--eval-every", "0"]) == 0
     assert "trained 30 games" in capsys.readouterr().out and (out / "model.pt").exists()
+    assert (out / "learning_curve.png").exists() and (out / "metrics.csv").exists()
+    bare = tmp_path / "bare"                   # --no-plot: the figures are in metrics.csv alone
+    assert main(["train", "tictactoe", "--games", "4", "--out", str(bare), "--no-tensorboard", "--no-progress",
+                 "--no-plot", "--set", "hidden=8", "--eval-every", "0"]) == 0
+    assert (bare / "metrics.csv").exists() and not (bare / "learning_curve.png").exists()
+    capsys.readouterr()
     agent = load_agent(TicTacToe(), f"td:model={out / 'model.pt'}")
     g = TicTacToe()
     import numpy as np

@@ -71,6 +71,7 @@ class TrainConfig:
     out: str = "runs/train"
     seed: int = 0
     tensorboard: bool = True
+    plot: bool = True                  # learning_curve.png at the end (matplotlib's import alone is about 1 s)
     progress: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -306,8 +307,9 @@ class SelfPlayTrainer:
                     self._writer.close()
         if self.games_played == last_ck and not os.path.exists(self.checkpoint_path):
             self.save()
-        plot_learning_curve(self.metrics_path, self.eval_path, os.path.join(self.out, "learning_curve.png"),
-                            one_player=self.game.num_players == 1, eval_games=cfg.eval_games)
+        if cfg.plot:
+            plot_learning_curve(self.metrics_path, self.eval_path, os.path.join(self.out, "learning_curve.png"),
+                                one_player=self.game.num_players == 1, eval_games=cfg.eval_games)
         return summary
 
     def _evaluate_and_log(self, bar, hold: "_HeldInterrupts") -> None:
