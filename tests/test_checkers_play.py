@@ -90,3 +90,23 @@ def test_demo_runs(capsys):
     assert "1 ACF three-move ballots x 2 colours" in out and "alphabeta:depth=4" in out
 
 
+
+
+def test_default_opponent_is_the_shipped_pattern_net_then_the_mlp_then_material(monkeypatch):
+    """``tdplay play checkers`` without ``--agent`` plays the strongest shipped evaluation at ``--time``:
+    the pattern net (it beat the MLP at equal time), the MLP if that file is missing, the heuristic
+    without either, saying so; the hint searches with the opponent's own evaluation."""
+    from games.checkers import terminal
+    spec, note = terminal.default_spec(0.5)
+    assert spec == f"alphabeta:time=0.5,eval=ntuple:model={terminal.DEFAULT_PATTERNS}" and note is None
+    assert Path(terminal.DEFAULT_PATTERNS).is_file()
+    out = io.StringIO()
+    rc = COMMANDS["play"](["checkers", "--time", "0.05"], stdin=io.StringIO("hint\n11-15\n"), stdout=out)
+    assert rc == 0 and "eval=ntuple" in out.getvalue() and "engine's top moves" in out.getvalue()
+    assert "White (engine) plays" in out.getvalue()
+    monkeypatch.setattr(terminal, "DEFAULT_PATTERNS", str(ROOT / "no-such.npz"))
+    spec, note = terminal.default_spec(2)
+    assert spec == f"alphabeta:time=2,eval=td:model={terminal.DEFAULT_MODEL}" and "shipped MLP" in note
+    monkeypatch.setattr(terminal, "DEFAULT_MODEL", str(ROOT / "no-such.pt"))
+    spec, note = terminal.default_spec(2)
+    assert spec == "alphabeta:time=2" and "heuristic" in note

@@ -1,5 +1,5 @@
 """Checkers' hooks for the terminal play loop (engine.terminal): the board after every move, the
-forced-capture rule said as it applies, ``hint`` from a depth-6 search with the opponent's net, and
+forced-capture rule said as it applies, ``hint`` from a depth-6 search with the opponent's evaluation, and
 the engine's time per move."""
 from __future__ import annotations
 
@@ -15,6 +15,8 @@ from engine.inputs import SEED, Parser, seconds, side
 from engine.terminal import TerminalPlay
 
 DEFAULT_MODEL = str(Path(__file__).resolve().parents[2] / "models" / "checkers" / "model.pt")   # Checkers.default_model
+# the shipped pattern net: 69.3% against the MLP above at equal time (0.1 s a move, 624 games)
+DEFAULT_PATTERNS = str(Path(DEFAULT_MODEL).with_name("patterns.npz"))
 NAMES = ("Black", "White")
 
 PLAY_HELP = """commands:
@@ -27,11 +29,15 @@ PLAY_HELP = """commands:
 
 
 def default_spec(time_s: float) -> tuple[str, str | None]:
-    """(the default opponent: the shipped net in alpha-beta at ``time_s`` per move, a note if it is missing)."""
+    """(the default opponent, a note if it is not the strongest): the shipped pattern net in alpha-beta at
+    ``time_s`` per move; the shipped MLP if that file is missing; the heuristic alpha-beta without either."""
+    if os.path.isfile(DEFAULT_PATTERNS):
+        return f"alphabeta:time={time_s:g},eval=ntuple:model={DEFAULT_PATTERNS}", None
     if os.path.isfile(DEFAULT_MODEL):
-        return f"alphabeta:time={time_s:g},eval=td:model={DEFAULT_MODEL}", None
+        return (f"alphabeta:time={time_s:g},eval=td:model={DEFAULT_MODEL}",
+                f"note: no shipped pattern net at {DEFAULT_PATTERNS}; playing the shipped MLP instead")
     return (f"alphabeta:time={time_s:g}",
-            f"note: no shipped model at {DEFAULT_MODEL}; playing the heuristic alpha-beta instead")
+            f"note: no shipped model at {DEFAULT_PATTERNS} or {DEFAULT_MODEL}; playing the heuristic alpha-beta instead")
 
 
 def _looks_like_quiet_move(text: str) -> bool:
@@ -39,7 +45,7 @@ def _looks_like_quiet_move(text: str) -> bool:
 
 
 class CheckersTerminal(TerminalPlay):
-    """One game between the human and ``--agent`` (default: the shipped net at ``--time`` per move)."""
+    """One game between the human and ``--agent`` (default: the shipped pattern net at ``--time`` per move)."""
 
     quit_reason = "you quit"
 
@@ -47,8 +53,9 @@ class CheckersTerminal(TerminalPlay):
     def parser(cls, game) -> argparse.ArgumentParser:
         p = Parser(prog="tdplay play checkers", description="Play checkers (WCDF rules) against an engine.",
                    epilog="example: tdplay play checkers --seat white --time 5")
-        p.add_argument("--agent", help="opponent agent spec (default: the shipped net, alpha-beta at --time "
-                                       "seconds per move; the heuristic alpha-beta if the model is missing)")
+        p.add_argument("--agent", help="opponent agent spec (default: the shipped pattern net, alpha-beta at "
+                                       "--time seconds per move; the shipped MLP, then the heuristic alpha-beta, "
+                                       "if it is missing)")
         p.add_argument("--seat", "--colour", "--color", dest="seat", default=0, metavar="SIDE",
                        type=side(("black", "b"), ("white", "w")),
                        help="your side: 0 or black (Black moves first), 1 or white; --colour is the same option")
