@@ -63,9 +63,24 @@ def test_search_value_matches_minimax(fen, depth):
     s = _state(fen)
     if depth == 4 and bin(s.b | s.w).count("1") > 20 and s.k == 0 and fen != "start":
         pytest.skip("too slow for plain Python")
-    r = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=14, game=G).search(s)
-    assert r.value == _minimax(s.b, s.w, s.k, s.turn, s.quiet, depth, 0, [(s.b, s.w, s.k, s.turn)])
-    assert r.move in G.legal_moves(s) and r.pv[0] == r.move
+    want = _minimax(s.b, s.w, s.k, s.turn, s.quiet, depth, 0, [(s.b, s.w, s.k, s.turn)])
+    for pvs in (False, True):                    # principal-variation search: the same values
+        r = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=14, game=G, pvs=pvs).search(s)
+        assert r.value == want, pvs
+        assert r.move in G.legal_moves(s) and r.pv[0] == r.move
+
+
+def test_pvs_finds_the_same_values_in_fewer_nodes():
+    """At depth 9 on the bench positions principal-variation search returns alpha-beta's values, and its
+    null windows cost fewer nodes in all (about 5-10% fewer on random middle-game positions)."""
+    nodes = {False: 0, True: 0}
+    for fen in POSITIONS:
+        r = {pvs: CheckersAlphaBeta(None, Limits(depth=9), tt_bits=16, game=G, pvs=pvs).search(_state(fen))
+             for pvs in (False, True)}
+        assert r[True].value == r[False].value, fen
+        for pvs in r:
+            nodes[pvs] += r[pvs].nodes
+    assert nodes[True] < nodes[False]
 
 
 def _signature():
@@ -143,6 +158,12 @@ def test_agents(tmp_path):
     a.reset(G, 0, np.random.default_rng(0))
     s = G.new_initial_state()
     assert a.act(s) in G.legal_moves(s)
+    p = load_agent(G, "alphabeta:depth=4,pvs=true")
+    assert p.searcher.pvs and not a.searcher.pvs and p.name == "alphabeta:depth=4,pvs=true"
+    p.reset(G, 0, np.random.default_rng(0))
+    assert p.act(s) in G.legal_moves(s)
+    with pytest.raises(TdplayError, match="pvs"):
+        load_agent(G, "alphabeta:depth=4,pvs=maybe")
     assert expand_ladder("alphabeta:depth=2/4/6/8") == [f"alphabeta:depth={d}" for d in (2, 4, 6, 8)]
     net = Net.random((8,), seed=1)
     path = tmp_path / "net.pt"

@@ -1,4 +1,7 @@
-"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH]``.
+"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH][,pvs=true]``.
+
+``pvs=true`` searches by principal-variation search (null windows after each node's first move,
+``games.checkers.search.search_kernel_egdb``); off by default.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
 ``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
@@ -128,16 +131,18 @@ def egdb_source(egdb: str | None) -> tuple[str, int] | None:
 
 class AlphaBetaAgent:
     def __init__(self, depth=None, time=None, nodes=None, net: Net | PatternEval | None = None, label="material",
-                 egdb: str | None = "auto"):
+                 egdb: str | None = "auto", pvs: bool = False):
         if depth is None and time is None and nodes is None:
             depth = 6
         self.depth, self.time, self.nodes = depth, time, nodes
-        self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time))
+        self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time), pvs=pvs)
         self.egdb_source = egdb_source(egdb)
         parts = [f"depth={depth}" if depth else "", f"time={time}" if time else "", f"nodes={nodes}" if nodes else ""]
         self.name = "alphabeta:" + ",".join(p for p in parts if p) + ("" if label == "material" else f",eval={label}")
         if egdb not in (None, "auto"):
             self.name += f",egdb={egdb}"
+        if pvs:
+            self.name += ",pvs=true"
         self.last = None
 
     def _load_egdb(self, state) -> None:
@@ -175,7 +180,8 @@ def _ntuple_eval(model: str | None = None) -> str | None:
 
 @typed_params("agent alphabeta")
 def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
-                         eval: Spec | None = None, model: str | None = None, egdb: str = "auto"):
+                         eval: Spec | None = None, model: str | None = None, egdb: str = "auto",
+                         pvs: bool = False):
     d, t, n = depth, time, nodes
     ev = eval or Spec("material", {}, "material")
     model_path = model
@@ -199,7 +205,7 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
     elif ev.kind != "material" or ev.params:
         raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material, td:model=PATH "
                           f"or ntuple:model=PATH")
-    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb)
+    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb, pvs=pvs)
 
 
 def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:

@@ -42,7 +42,7 @@ from engine.search import Limits, SearchResult
 from games.checkers import kernels as bb
 from games.checkers.egdb import CODE_BASE, CODE_DRAW, probe_code
 from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
-from games.checkers.patterns import N_CELLS, pattern_value, unpack_layout
+from games.checkers.patterns import byte_tables, pattern_value_bits, unpack_layout
 
 MATE = 30000
 INF = 32000
@@ -182,11 +182,11 @@ def _now():
 
 
 @njit(cache=True)
-def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf, layout, board):
+def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf, layout, fast):
     if eval_mode == 0:
         return evaluate_material(b, w, k, t)
     if eval_mode == 2:
-        return np.int64(np.round(pattern_value(b, w, k, t, params, layout, board) * NET_SCALE))
+        return np.int64(np.round(pattern_value_bits(b, w, k, t, params, layout[2], fast) * NET_SCALE))
     encode_into(b, w, k, t, quiet, quiet_limit, feat)
     v = net_forward(feat, params, sizes, buf)
     return np.int64(np.round(v * NET_SCALE))
@@ -233,7 +233,7 @@ def _egdb_score(c, ply):
 @njit(cache=True)
 def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                        eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
-                       history, pv_out, egdb_n, egdb_code, egdb_sig, binom):
+                       history, pv_out, egdb_n, egdb_code, egdb_sig, binom, pvs=False):
     """Iterative-deepening alpha-beta; returns (root move index, value, nodes, depth completed,
     pv length). The root move index is in ``gen_moves(..., unique=True)`` order; ``pv_out`` gets
     the pv's afterstates as rows (b, w, k).
@@ -245,7 +245,11 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     limit is a draw unless it has no move; a root of at most ``egdb_n`` pieces is answered from
     the database alone: a win plays to the successor lost soonest, a loss to the one won latest, a
     draw to the first drawing one (gen order), with nodes = the root's move count and depth 0 (a
-    search always completes depth 1)."""
+    search always completes depth 1).
+
+    ``pvs``: principal-variation search. A node's first move is searched with the node's window, every
+    later one with a null window just above alpha, and searched again with the full window only when it
+    fails high inside it; the same values at a fixed depth, in fewer nodes where the ordering is good."""
     quiet_limit = 80 if rules_wcdf else 40
     tt_mask = tt_key.shape[0] - 1
     H = root_hist.shape[0]
@@ -268,6 +272,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     MK = np.empty((MAXPLY + 1, CAP), np.int64)
     MS = np.empty((MAXPLY + 1, CAP), np.int64)
     MO = np.empty((MAXPLY + 1, CAP), np.int64)     # original generation index
+    PN = np.zeros(MAXPLY + 1, np.int64)            # pvs: the move being searched has a null window
+    PR = np.zeros(MAXPLY + 1, np.int64)            # pvs: the next move is that one again, full window
     PVB = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
     PVW = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
     PVK = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
@@ -277,7 +283,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     feat = np.zeros(NFEAT, np.float32)
     buf = np.zeros((2, max(sizes.max() if eval_mode == 1 else 1, NFEAT)), np.float32)
     layout = unpack_layout(eval_mode, sizes)
-    board = np.zeros(N_CELLS, np.int8)
+    fast = byte_tables(eval_mode, sizes)
 
     t_start = _now() if time_limit > 0 else 0.0     # the clock is Python (objmode): only when timed
     nodes = np.int64(0)
@@ -402,7 +408,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                         ret = 0
                     else:
                         ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
-                                        layout, board)
+                                        layout, fast)
                     mode = 2
                     continue
                 if ply == 0:
@@ -420,7 +426,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     continue
                 if ply >= MAXPLY - 1:
                     ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
-                                    layout, board)
+                                    layout, fast)
                     mode = 2
                     continue
                 # move ordering scores
@@ -443,6 +449,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                             MS[ply, i] = history[ct, mk]
                 MC[ply] = n
                 MI[ply] = 0
+                PN[ply] = 0
+                PR[ply] = 0
                 BEST[ply] = -INF
                 BIDX[ply] = -1
                 PA0[ply] = alpha
@@ -515,8 +523,15 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                 PK[c] = nk
                 PQ[c] = nq
                 PD[c] = PD[ply] - 1
-                PA[c] = -PBe[ply]
-                PBe[c] = -PA[ply]
+                PN[ply] = 0
+                if pvs and i > 0 and PR[ply] == 0 and PBe[ply] - PA[ply] > 1:
+                    PA[c] = -PA[ply] - 1
+                    PBe[c] = -PA[ply]
+                    PN[ply] = 1
+                else:
+                    PA[c] = -PBe[ply]
+                    PBe[c] = -PA[ply]
+                PR[ply] = 0
                 ply = c
                 mode = 0
                 continue
@@ -527,6 +542,12 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
             v = -ret
             ply -= 1
             i = MI[ply] - 1
+            if PN[ply] == 1 and PA[ply] < v < PBe[ply]:
+                PN[ply] = 0                  # a null window failed high inside the window: again, in full
+                PR[ply] = 1
+                MI[ply] = i
+                mode = 1
+                continue
             if v > BEST[ply]:
                 BEST[ply] = v
                 BIDX[ply] = i
@@ -628,15 +649,18 @@ class CheckersAlphaBeta:
     ``egdb``: an endgame database packed for the search (``egdb.search_tables``/``tables_of``), or
     None (the default: no database, the search as it was). With one, positions of at most
     ``egdb.pieces`` pieces take their database value (see ``search_kernel_egdb``); a root in the
-    database is played from it without a search (``result.depth`` 0, ``info["egdb"]`` True)."""
+    database is played from it without a search (``result.depth`` 0, ``info["egdb"]`` True).
+
+    ``pvs``: principal-variation search (``search_kernel_egdb``)."""
 
     def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
-                 game=None, egdb=None):
+                 game=None, egdb=None, pvs: bool = False):
         if game is None:
             from games.checkers.game import Checkers
             game = Checkers()
         self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
         self.egdb = egdb
+        self.pvs = bool(pvs)
         self._no_db = (None, np.full((1, 1, 1, 1), -1, np.int64), np.zeros((1, 1), np.int64))
         self.reset()
 
@@ -680,7 +704,7 @@ class CheckersAlphaBeta:
                 s.b, s.w, s.k, s.turn, s.quiet, hist, game.rules == "wcdf", max_depth,
                 int(nodes or 0), float(time_limit or 0.0), mode, params, sizes, self.tt_key, self.tt_val,
                 self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv,
-                db_n, code, sig, binom)
+                db_n, code, sig, binom, self.pvs)
         except SystemError as e:
             # Ctrl-C (or a kill turned into KeyboardInterrupt) inside the kernel's clock, which runs in
             # objmode, comes out as a SystemError caused by the interrupt: give the interrupt back
