@@ -102,6 +102,63 @@ def unpack_layout(eval_mode, sizes):
     return (cells, pows, bases)
 
 
+def _byte_tables(cells: np.ndarray, pows: np.ndarray) -> np.ndarray:
+    """``T`` (F, 4, 256), ``TJ`` (F, 4) and ``TN`` (F,) of ``byte_tables``, flat and concatenated."""
+    F, K = cells.shape
+    T = np.zeros((F, 4, 256), np.int64)
+    TJ = np.zeros((F, 4), np.int64)
+    TN = np.zeros(F, np.int64)
+    x = np.arange(256)
+    for f in range(F):
+        for j in range(4):
+            mine = [i for i in range(K) if cells[f, i] >> 3 == j]
+            for i in mine:
+                T[f, j] += ((x >> (cells[f, i] & 7)) & 1) * pows[f, i]
+            if mine:
+                TJ[f, TN[f]] = j
+                TN[f] += 1
+    return np.concatenate([T.reshape(-1), TJ.reshape(-1), TN])
+
+
+@njit(cache=True)
+def byte_tables(eval_mode, sizes):
+    """The search's form of a packed layout, read from the end of ``sizes`` (``pack_layout`` writes it):
+    ``(T, TJ, TN)`` with ``T[f, j, x]`` the index that feature f's squares in byte j of a 32-square set
+    (bit i of ``x`` = square ``8 j + i``) add when the set holds them, ``TJ[f, :TN[f]]`` the bytes feature f
+    has squares in. A cell's value is own + 3 opponent + king, so a feature's index is
+    ``base + G(own) + 3 G(opponent) + G(kings)`` with ``G`` summed over those bytes (``pattern_value_bits``);
+    one-element dummies for the other evaluations."""
+    if eval_mode != 2:
+        return np.zeros((1, 4, 256), np.int64), np.zeros((1, 4), np.int64), np.zeros(1, np.int64)
+    F = sizes[0]
+    o = 2 + 2 * F * sizes[1] + F
+    T = sizes[o:o + F * 1024].reshape((F, 4, 256))
+    TJ = sizes[o + F * 1024:o + F * 1028].reshape((F, 4))
+    TN = sizes[o + F * 1028:o + F * 1029]
+    return T, TJ, TN
+
+
+@njit(cache=True, inline="always")
+def pattern_value_bits(b, w, k, t, W, bases, fast):
+    """``pattern_value`` straight from the bitboards through ``byte_tables``: the same indices, the same
+    weights summed in the same order (so the same value to the last bit), without the 32-cell board."""
+    T, TJ, TN = fast
+    if t == 0:
+        own, opp, kk = b, w, k
+    else:
+        own, opp, kk = reverse32(w), reverse32(b), reverse32(k)
+    kings = kk & (own | opp)
+    v = 0.0
+    for f in range(TN.shape[0]):
+        idx = bases[f]
+        for q in range(TN[f]):
+            j = TJ[f, q]
+            sh = 8 * j
+            idx += T[f, j, (own >> sh) & 255] + 3 * T[f, j, (opp >> sh) & 255] + T[f, j, (kings >> sh) & 255]
+        v += W[idx]
+    return np.tanh(v)
+
+
 @njit(cache=True)
 def pattern_value(b, w, k, t, W, L, board):
     """``tanh`` of the active weights' sum: the side to move's value in [-1, 1] (``board`` is scratch)."""
@@ -122,10 +179,12 @@ def pattern_values(B, W, K, T, params, sizes):
 
 # ---- the evaluation object the search takes ---------------------------------------------------
 def pack_layout(net: NTupleNetwork) -> np.ndarray:
-    """``net``'s layout as one int64 array for the kernels' ``sizes`` argument: F, K, cells, pows, bases."""
+    """``net``'s layout as one int64 array for the kernels' ``sizes`` argument: F, K, cells, pows, bases, then
+    the search's byte tables (``byte_tables``)."""
     cells, pows, bases = net.layout()
     F, K = cells.shape
-    return np.ascontiguousarray(np.concatenate([[F, K], cells.reshape(-1), pows.reshape(-1), bases]).astype(np.int64))
+    return np.ascontiguousarray(np.concatenate([[F, K], cells.reshape(-1), pows.reshape(-1), bases,
+                                                _byte_tables(cells, pows)]).astype(np.int64))
 
 
 def check_network(net: NTupleNetwork, what: str = "checkers patterns") -> None:
