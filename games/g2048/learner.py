@@ -76,7 +76,7 @@ from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, 
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
 from games.g2048.ntuple import (NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at, parse_stages, preset_id,
-                                stages_string, weight_array)
+                                stages_string)
 
 
 @njit(cache=True, inline="always")
@@ -772,11 +772,11 @@ with optional restarts."""
                 self.net.stage_ready[:R] = 1
         S = self.net.num_stages
         if tiles:   # per stage; without TC one dummy value each, so that promotion copies alike
-            self.E = weight_array((S, self.net.size if self.tc else 1))
-            self.A = weight_array((S, self.net.size if self.tc else 1))
+            self.E = np.zeros((S, self.net.size if self.tc else 1), np.float32)
+            self.A = np.zeros((S, self.net.size if self.tc else 1), np.float32)
         elif self.tc:
-            self.E = weight_array(self.net.size)
-            self.A = weight_array(self.net.size)
+            self.E = np.zeros(self.net.size, np.float32)
+            self.A = np.zeros(self.net.size, np.float32)
         else:
             self.E = np.zeros(1, np.float32)
             self.A = np.zeros(1, np.float32)

@@ -41,8 +41,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from games.g2048.ntuple import (NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string,
-                                weight_array)
+from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
 from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
 
 FORMAT = "tdplay-ntuple"
@@ -173,7 +172,7 @@ def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: 
     nbytes = (counts * np.maximum(np.arange(128) - 1, 0) + 7) // 8     # each class's packed stream
     if int(nbytes.sum()) != low_bits.size:
         raise ValueError("packed weights are truncated")
-    tables = weight_array((masks.shape[0], size))
+    tables = np.empty((masks.shape[0], size), np.float32)
     used = _unpack_kernel(masks, classes, low_bits, np.concatenate(([0], np.cumsum(nbytes)[:-1])).astype(np.int64),
                           fill, step, tables)
     if used != classes.size:
@@ -322,7 +321,7 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             fill = meta.get("fill", 0.0)            # files written before optimistic nets: 0
             if not isinstance(fill, (int, float)) or not np.isfinite(fill):
                 raise TdplayError(f"{path!r}: bad fill value {fill!r}")
-            w = weight_array(total)
+            w = np.zeros(total, np.float32)          # zeroed as mapped: with fill 0 only stored weights are written
             with np.errstate(invalid="ignore"):     # the NaN bit patterns: refused only if used
                 lut = np.arange(1 << 16, dtype=np.uint32).astype(np.uint16).view(np.float16).astype(np.float32) \
                     * np.float32(scale)              # every float16 bit pattern's weight

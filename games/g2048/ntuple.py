@@ -31,7 +31,6 @@ convention). The value has no extra scale: it estimates the sum of future reward
 """
 from __future__ import annotations
 
-import mmap
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -640,19 +639,6 @@ def stage_map(ready: np.ndarray) -> np.ndarray:
     return out
 
 
-def weight_array(shape, fill: float = 0.0) -> np.ndarray:
-    """A float32 array of ``shape`` set to ``fill``, for a net's tables and their TC accumulators, in memory
-    of the ordinary page size. numpy asks the kernel for transparent huge pages for large arrays:
-    faulting in a 4x6patt net's 268 MB of them took 0.6-0.8 s (the kernel compacting memory) on a
-    machine that had run a while, the ordinary pages 0.1 s, and neither the play nor the learning
-    loops ran faster on huge pages (measured side by side: their misses are the cache's, not the TLB's)."""
-    n = int(np.prod(shape))
-    out = np.frombuffer(mmap.mmap(-1, max(4 * n, 4)), np.float32, count=n).reshape(shape)
-    if fill:
-        out.fill(np.float32(fill))
-    return out      # zeros as mapped: its pages are touched first by whoever writes them
-
-
 class NTupleNet:
     """Patterns plus the float32 weights: one flat array (all tables concatenated), or with ``stages``
     (the tiles that start a new stage, ``parse_stages``) one such array per stage, shape ``(R, size)``.
@@ -674,7 +660,7 @@ class NTupleNet:
             S = len(self.stages) + 1
             ready = 1 if weights is None else np.shape(weights)[0]   # a fresh net: stage 0 only
             if weights is None:
-                weights = weight_array((S, self.size))
+                weights = np.zeros((S, self.size), np.float32)
             weights = np.ascontiguousarray(weights, dtype=np.float32)
             if weights.ndim != 2 or not 1 <= weights.shape[0] <= S or weights.shape[1] != self.size:
                 raise TdplayError(f"n-tuple weights have shape {weights.shape}, {S} stages of these patterns "
@@ -684,7 +670,7 @@ class NTupleNet:
             self.stage_ready[:ready] = 1
         else:
             if weights is None:
-                weights = weight_array(self.size)
+                weights = np.zeros(self.size, np.float32)
             weights = np.ascontiguousarray(weights, dtype=np.float32)
             if weights.shape != (self.size,):
                 raise TdplayError(f"n-tuple weights have shape {weights.shape}, patterns need ({self.size},)")
