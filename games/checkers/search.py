@@ -215,7 +215,7 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
     return search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                               eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                               history, pv_out, 0, None, np.full((1, 1, 1, 1), -1, np.int64),
-                              np.zeros((1, 1), np.int64))
+                              np.zeros((1, 1), np.int64), False)   # pvs given: one compiled signature
 
 
 @njit(cache=True)
