@@ -56,24 +56,24 @@ def test_numba_value_equals_the_reference_on_random_games():
 def test_search_value_from_bitboards_is_the_cell_value_to_the_last_bit():
     """The search reads a pattern network straight from the bitboards (``byte_tables``: the indices a
     feature's squares add per byte of the own, opponent and king sets); on random positions of both
-    sides, kings included, it gives ``pattern_values``' value exactly, for the default tuples and for
-    tuples that straddle bytes in another order."""
-    from numba import njit
-
-    from games.checkers.patterns import byte_tables, pattern_value_bits, unpack_layout
-
-    @njit
-    def bit_values(B, W, K, T, params, sizes):
-        fast, bases = byte_tables(2, sizes), unpack_layout(2, sizes)[2]
-        return np.array([pattern_value_bits(B[j], W[j], K[j], T[j], params, bases, fast) for j in range(B.shape[0])])
+    sides, kings included, it gives the value of the 32-cell board the learner updates on
+    (``cells_into`` + ``engine.ntuple.nt_value``) exactly, for the default tuples and for tuples that
+    straddle bytes in another order."""
+    from engine.ntuple import nt_value
+    from games.checkers.patterns import unpack_layout
 
     states = _positions(20, 3)
     arrays = [np.array([getattr(s, a) for s in states]) for a in ("b", "w", "k", "turn")]
     assert any(s.k for s in states) and {s.turn for s in states} == {0, 1}
     odd = [[31, 0, 9, 17, 8, 23], [3, 4, 5, 6, 7, 30], [12, 27, 2, 16, 19, 25]]
+    board = np.zeros(N_CELLS, np.int8)
     for pe in (PatternEval.random(0.3, seed=2), PatternEval.random(0.3, seed=5, tuples=odd)):
-        np.testing.assert_array_equal(bit_values(*arrays, pe.params, pe.sizes),
-                                      pattern_values(*arrays, pe.params, pe.sizes))
+        layout = unpack_layout(2, pe.sizes)
+        cells = []
+        for s in states:
+            cells_into(s.b, s.w, s.k, s.turn, board)
+            cells.append(math.tanh(nt_value(pe.params, layout, board)))   # libm's tanh, as numba's (numpy's can differ by an ulp)
+        np.testing.assert_array_equal(pattern_values(*arrays, pe.params, pe.sizes), np.array(cells))
 
 
 def test_search_scores_quiet_leaves_by_the_network():

@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 
 from engine.game import TdplayError
-from engine.ntuple import NTupleNetwork, load_network, nt_value
+from engine.ntuple import NTupleNetwork, load_network
 from games.checkers.kernels import reverse32
 
 ENCODER = "checkers_cells5_v1"
@@ -122,27 +122,31 @@ def _byte_tables(cells: np.ndarray, pows: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def byte_tables(eval_mode, sizes):
-    """The search's form of a packed layout, read from the end of ``sizes`` (``pack_layout`` writes it):
-    ``(T, TJ, TN)`` with ``T[f, j, x]`` the index that feature f's squares in byte j of a 32-square set
-    (bit i of ``x`` = square ``8 j + i``) add when the set holds them, ``TJ[f, :TN[f]]`` the bytes feature f
-    has squares in. A cell's value is own + 3 opponent + king, so a feature's index is
-    ``base + G(own) + 3 G(opponent) + G(kings)`` with ``G`` summed over those bytes (``pattern_value_bits``);
-    one-element dummies for the other evaluations."""
+    """The search's form of a packed layout, read from ``sizes`` (``pack_layout`` writes it):
+    ``(T, TJ, TN, bases)`` with ``T[f, j, x]`` the index that feature f's squares in byte j of a 32-square
+    set (bit i of ``x`` = square ``8 j + i``) add when the set holds them, ``TJ[f, :TN[f]]`` the bytes
+    feature f has squares in, ``bases[f]`` its table's offset. A cell's value is own + 3 opponent + king,
+    so a feature's index is ``base + G(own) + 3 G(opponent) + G(kings)`` with ``G`` summed over those
+    bytes (``pattern_value``); one-element dummies for the other evaluations."""
     if eval_mode != 2:
-        return np.zeros((1, 4, 256), np.int64), np.zeros((1, 4), np.int64), np.zeros(1, np.int64)
+        return (np.zeros((1, 4, 256), np.int64), np.zeros((1, 4), np.int64), np.zeros(1, np.int64),
+                np.zeros(1, np.int64))
     F = sizes[0]
-    o = 2 + 2 * F * sizes[1] + F
+    o = 2 + 2 * F * sizes[1]
+    bases = sizes[o:o + F]
+    o += F
     T = sizes[o:o + F * 1024].reshape((F, 4, 256))
     TJ = sizes[o + F * 1024:o + F * 1028].reshape((F, 4))
     TN = sizes[o + F * 1028:o + F * 1029]
-    return T, TJ, TN
+    return T, TJ, TN, bases
 
 
 @njit(cache=True, inline="always")
-def pattern_value_bits(b, w, k, t, W, bases, fast):
-    """``pattern_value`` straight from the bitboards through ``byte_tables``: the same indices, the same
-    weights summed in the same order (so the same value to the last bit), without the 32-cell board."""
-    T, TJ, TN = fast
+def pattern_value(b, w, k, t, W, fast):
+    """``tanh`` of the active weights' sum, the side to move's value in [-1, 1], straight from the
+    bitboards through ``byte_tables``: the indices of ``cells_into``'s board under the layout, the weights
+    summed in feature order as ``engine.ntuple.nt_value`` sums them (the same value to the last bit)."""
+    T, TJ, TN, bases = fast
     if t == 0:
         own, opp, kk = b, w, k
     else:
@@ -160,20 +164,12 @@ def pattern_value_bits(b, w, k, t, W, bases, fast):
 
 
 @njit(cache=True)
-def pattern_value(b, w, k, t, W, L, board):
-    """``tanh`` of the active weights' sum: the side to move's value in [-1, 1] (``board`` is scratch)."""
-    cells_into(b, w, k, t, board)
-    return np.tanh(nt_value(W, L, board))
-
-
-@njit(cache=True)
 def pattern_values(B, W, K, T, params, sizes):
-    """``pattern_value`` of many positions (arrays of b, w, k, t)."""
-    L = unpack_layout(2, sizes)
-    board = np.zeros(N_CELLS, np.int8)
+    """``pattern_value`` of many positions (arrays of b, w, k, t): the search's values of them."""
+    fast = byte_tables(2, sizes)
     out = np.empty(B.shape[0], np.float64)
     for j in range(B.shape[0]):
-        out[j] = pattern_value(B[j], W[j], K[j], T[j], params, L, board)
+        out[j] = pattern_value(B[j], W[j], K[j], T[j], params, fast)
     return out
 
 

@@ -42,7 +42,7 @@ from engine.search import Limits, SearchResult
 from games.checkers import kernels as bb
 from games.checkers.egdb import CODE_BASE, CODE_DRAW, probe_code
 from games.checkers.kernels import CAP, FULL, gen_moves, has_capture, popcount, reverse32
-from games.checkers.patterns import byte_tables, pattern_value_bits, unpack_layout
+from games.checkers.patterns import byte_tables, pattern_value
 
 MATE = 30000
 INF = 32000
@@ -182,11 +182,11 @@ def _now():
 
 
 @njit(cache=True)
-def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf, layout, fast):
+def _evaluate(b, w, k, t, quiet, quiet_limit, eval_mode, params, sizes, feat, buf, fast):
     if eval_mode == 0:
         return evaluate_material(b, w, k, t)
     if eval_mode == 2:
-        return np.int64(np.round(pattern_value_bits(b, w, k, t, params, layout[2], fast) * NET_SCALE))
+        return np.int64(np.round(pattern_value(b, w, k, t, params, fast) * NET_SCALE))
     encode_into(b, w, k, t, quiet, quiet_limit, feat)
     v = net_forward(feat, params, sizes, buf)
     return np.int64(np.round(v * NET_SCALE))
@@ -282,7 +282,6 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     dummy_len = np.empty(1, np.int64)
     feat = np.zeros(NFEAT, np.float32)
     buf = np.zeros((2, max(sizes.max() if eval_mode == 1 else 1, NFEAT)), np.float32)
-    layout = unpack_layout(eval_mode, sizes)
     fast = byte_tables(eval_mode, sizes)
 
     t_start = _now() if time_limit > 0 else 0.0     # the clock is Python (objmode): only when timed
@@ -408,7 +407,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                         ret = 0
                     else:
                         ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
-                                        layout, fast)
+                                        fast)
                     mode = 2
                     continue
                 if ply == 0:
@@ -426,7 +425,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     continue
                 if ply >= MAXPLY - 1:
                     ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
-                                    layout, fast)
+                                    fast)
                     mode = 2
                     continue
                 # move ordering scores
