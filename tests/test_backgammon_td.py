@@ -186,8 +186,10 @@ def test_td0_mirror_learner_and_start_from(tmp_path):
     c = BackgammonTDLearner(hidden=10, start_from=str(path), alpha=0.02)
     assert np.array_equal(c.W1, a.W1) and c.games == 0 and c.alpha() == 0.02
     from engine.game import TdplayError
-    with pytest.raises(TdplayError, match="hidden"):
+    with pytest.raises(TdplayError, match="hidden=10"):
         BackgammonTDLearner(hidden=12, start_from=str(path))
+    with pytest.raises(TdplayError, match="encoder=tesauro198_v1 --set hidden=10"):
+        BackgammonTDLearner(hidden=10, start_from=str(path), encoder="tesauro200_v2")
     with pytest.raises(TdplayError):
         BackgammonTDLearner(start_from=str(tmp_path / "missing.pt"))
 

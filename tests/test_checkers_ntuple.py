@@ -179,3 +179,31 @@ def test_model_file_through_the_agent_spec(tmp_path):
         load_agent(G, f"alphabeta:depth=2,eval=ntuple:model={tmp_path / 'missing.npz'}")
     with pytest.raises(TdplayError):
         load_agent(G, "alphabeta:depth=2,eval=ntuple")
+
+
+def test_start_from_a_model_file_and_the_alpha_floor(tmp_path):
+    """``start_from`` continues from a saved net (its weights, a new schedule); ``alpha_min`` floors the
+    halving; a file of the other evaluation, or of another shape, is refused with the fix named."""
+    first = _small()
+    first.play_episodes(2, 3)
+    pattern_path, mlp_path = str(tmp_path / "p.npz"), str(tmp_path / "m.pt")
+    first.save_model(pattern_path)
+    second, _ = make_learner(G, eval="ntuple", depth="1", start_from=pattern_path, alpha="0.5",
+                             alpha_halflife="1", alpha_min="0.1")
+    np.testing.assert_array_equal(second.params, first.params)
+    assert second.games == 0 and second.alpha() == 0.5 and second.config()["start_from"] == pattern_path
+    second.games = 10
+    assert second.alpha() == 0.1                       # 0.5 / 2**10 is below the floor
+    mlp, _ = make_learner(G, depth="1", hidden="4")
+    mlp.play_episodes(1, 0)
+    mlp.save_model(mlp_path)
+    again, _ = make_learner(G, depth="1", hidden="4", start_from=mlp_path)
+    np.testing.assert_array_equal(again.params, mlp.params)
+    with pytest.raises(TdplayError, match="hidden=4"):
+        make_learner(G, depth="1", hidden="8", start_from=mlp_path)
+    with pytest.raises(TdplayError, match="eval=ntuple"):
+        make_learner(G, depth="1", start_from=pattern_path)
+    with pytest.raises(TdplayError, match=".npz"):
+        make_learner(G, eval="ntuple", depth="1", start_from=mlp_path)
+    with pytest.raises(TdplayError):
+        make_learner(G, eval="ntuple", depth="1", start_from=str(tmp_path / "missing.npz"))

@@ -71,10 +71,11 @@ class BackgammonTDLearner:
         self.b2 = np.zeros(len(HEADS), np.float32)
         self.mirror, self.start_from = bool(mirror), str(start_from)
         if self.start_from:
-            W1, b1, W2, b2, _ = load_model(self.start_from)
+            W1, b1, W2, b2, info = load_model(self.start_from)
             if W1.shape != self.W1.shape or W2.shape != self.W2.shape:
                 raise TdplayError(f"{self.start_from}: net {W1.shape[1]}-{W1.shape[0]}-{W2.shape[0]} does not match "
-                                  f"this learner's {D}-{H}-{len(HEADS)} (set hidden=)")
+                                  f"this learner's {D}-{H}-{len(HEADS)} (the file's net needs "
+                                  f"--set encoder={info.get('encoder')} --set hidden={W1.shape[0]})")
             self.W1, self.b1, self.W2, self.b2 = (np.ascontiguousarray(a, np.float32) for a in (W1, b1, W2, b2))
         self.games = 0
         self._fit = None

@@ -1,6 +1,7 @@
 """Checkers speed benchmarks and perft counts (the bodies of ``tdplay perft checkers`` and ``tdplay
 bench checkers``): perft leaves/s, alpha-beta nodes/s on the material evaluation, a random-weights
-numba MLP and the pattern (n-tuple) network at its material start, and TD-Leaf self-play games/s."""
+numba MLP, the pattern (n-tuple) network at its material start and the shipped pattern net (the
+measured speed of what ``tdplay play checkers`` plays), and TD-Leaf self-play games/s."""
 from __future__ import annotations
 
 import sys
@@ -32,13 +33,16 @@ def perft_count(g, s, depth: int, divide: bool, unique: bool) -> int:
 
 def speed(quick: bool) -> None:
     """Perft leaves/s and search nodes/s (material eval, a random-weights numba MLP, the pattern network
-    at its material start: the same positions, the pattern's depth the material's), then training."""
+    at its material start: the same positions, the pattern's depth the material's; then the shipped
+    pattern net, whose tree differs), then training."""
     from games.checkers import Checkers
     from games.checkers.kernels import perft
     from engine.search import Limits
     from games.checkers.learner import pattern_material_weights
-    from games.checkers.patterns import PatternEval
+    from games.checkers.patterns import PatternEval, load_patterns
     from games.checkers.search import CheckersAlphaBeta, Net
+    from games.checkers.terminal import DEFAULT_PATTERNS
+    import os
 
     g = Checkers()
     s = g.new_initial_state()
@@ -53,9 +57,14 @@ def speed(quick: bool) -> None:
     dt = time.perf_counter() - t0
     print(f"perft depth {depth}: {n} leaves in {dt:.2f} s = {n / dt / 1e6:.1f} M leaves/s")
     fens = [None, "B:W21,26,27,32,K2:B1,4,5,8,10,28,K29", "W:W18,22,23,25,26,27,29,30:B5,6,9,10,11,13,K32"]
-    for label, net, d in (("material", None, 10 if quick else 13),
-                          ("mlp 134-64-1 (random weights)", Net.random((64,)), 7 if quick else 9),
-                          ("pattern 13x8-tuple (material start)", pattern, 10 if quick else 13)):
+    runs = [("material", None, 10 if quick else 13),
+            ("mlp 134-64-1 (random weights)", Net.random((64,)), 7 if quick else 9),
+            ("pattern 13x8-tuple (material start)", pattern, 10 if quick else 13)]
+    if os.path.isfile(DEFAULT_PATTERNS):
+        shipped = load_patterns(DEFAULT_PATTERNS)
+        CheckersAlphaBeta(shipped, Limits(depth=2), tt_bits=10, game=g).search(s)
+        runs.append(("pattern (shipped net)", shipped, 10 if quick else 13))
+    for label, net, d in runs:
         nodes, secs = 0, 0.0
         for fen in fens:
             st = g.from_text(fen) if fen else s

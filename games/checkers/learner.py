@@ -384,6 +384,18 @@ def initial_weights(hidden: int, init: str, seed: int) -> list[np.ndarray]:
     return [a.astype(np.float32) for a in (W0, b0, W1, b1)]
 
 
+def _mlp_weights(path: str, hidden: int) -> list[np.ndarray]:
+    """[W0, b0, W1, b1] of a checkers 134-H-1 model file (``start_from`` with eval=mlp)."""
+    from engine.value import load_model
+    net, _ = load_model(path, game="checkers", encoder=ENCODER)
+    weights = [a for layer in net.layers for a in (layer.weight.detach().numpy(), layer.bias.detach().numpy())]
+    if len(weights) != 4 or weights[0].shape != (hidden, NFEAT) or weights[2].shape != (1, hidden):
+        shape = "-".join(str(w.shape[1]) for w in weights[::2]) + f"-{weights[-2].shape[0]}"
+        raise TdplayError(f"{path}: net {shape} does not match this learner's {NFEAT}-{hidden}-1 "
+                          f"(set hidden={weights[0].shape[0]})")
+    return [np.ascontiguousarray(a, np.float32) for a in weights]
+
+
 def torch_net(weights: list[np.ndarray]):
     """Build the engine's torch MLP (``build_mlp``, tanh/tanh) holding ``weights``."""
     import torch
@@ -407,16 +419,18 @@ class CheckersTDLearner:
     def __init__(self, game=None, hidden: int = 32, depth: int = 4, alpha: float | None = None, lam: float = 0.7,
                  td_leaf: bool = True, random_plies: int = 1, max_abs_score: int = 30, max_plies: int = 300,
                  init: str = "material", init_seed: int = 0, alpha_halflife: float = 10_000.0,
-                 eval_depth: int = 2, tt_bits: int = 16, eval: str = "mlp"):
+                 eval_depth: int = 2, tt_bits: int = 16, eval: str = "mlp", start_from: str = "",
+                 alpha_min: float = 0.0):
         from games.checkers import Checkers
         from games.checkers.openings import load_openings
         if eval not in ALPHA_DEFAULTS:
             raise TdplayError(f"checkers learner: eval must be 'mlp' or 'ntuple', got {eval!r}")
         self.eval = str(eval)
         alpha = ALPHA_DEFAULTS[self.eval] if alpha is None else alpha
-        if hidden < 1 or depth < 1 or alpha <= 0 or not 0 <= lam <= 1 or random_plies < 0 or max_plies < 1:
+        if hidden < 1 or depth < 1 or alpha <= 0 or not 0 <= lam <= 1 or random_plies < 0 or max_plies < 1 \
+                or alpha_min < 0:
             raise TdplayError("checkers learner: need hidden >= 1, depth >= 1, alpha > 0, 0 <= lam <= 1, "
-                              "random_plies >= 0, max_plies >= 1")
+                              "random_plies >= 0, max_plies >= 1, alpha_min >= 0")
         self.game = game if game is not None else Checkers()
         if getattr(self.game, "name", None) != "checkers":
             raise TdplayError("the checkers learner trains checkers only")
@@ -424,8 +438,14 @@ class CheckersTDLearner:
         self.td_leaf, self.random_plies, self.max_abs_score = bool(td_leaf), int(random_plies), int(max_abs_score)
         self.max_plies, self.init, self.init_seed = int(max_plies), str(init), int(init_seed)
         self.alpha_halflife, self.eval_depth, self.tt_bits = float(alpha_halflife), int(eval_depth), int(tt_bits)
+        self.start_from, self.alpha_min = str(start_from), float(alpha_min)
         if self.eval == "ntuple":
-            if self.init == "material":
+            if self.start_from:
+                if not self.start_from.endswith(".npz"):
+                    raise TdplayError(f"checkers learner: with eval=ntuple start_from must be a pattern model "
+                                      f"(.npz), got {self.start_from!r}")
+                start = patterns.load_patterns(self.start_from).network
+            elif self.init == "material":
                 start = pattern_material_weights()
             elif self.init == "zero":
                 start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, patterns.DEFAULT_TUPLES)
@@ -436,7 +456,12 @@ class CheckersTDLearner:
             self.params, self.sizes = start.weights, patterns.pack_layout(start)
             self.encoder_name, self.model_suffix, self.eval_mode = patterns.ENCODER, ".npz", 2
         else:
-            self.params, self.sizes = _flat(initial_weights(self.hidden, self.init, self.init_seed))
+            if self.start_from.endswith(".npz"):
+                raise TdplayError(f"checkers learner: {self.start_from!r} is a pattern model: set eval=ntuple to "
+                                  f"start from it (eval=mlp starts from a .pt)")
+            start_weights = (_mlp_weights(self.start_from, self.hidden) if self.start_from
+                             else initial_weights(self.hidden, self.init, self.init_seed))
+            self.params, self.sizes = _flat(start_weights)
             self.eval_mode = 1
         self.games = 0
         self.wcdf = self.game.rules == "wcdf"
@@ -461,9 +486,9 @@ class CheckersTDLearner:
         self._ufix = np.zeros(self.max_plies + 2, np.float32)
 
     def alpha(self) -> float:
-        if self.alpha_halflife > 0:
-            return self.alpha0 * 0.5 ** (self.games / self.alpha_halflife)
-        return self.alpha0
+        """The step size after ``games`` games: halving every ``alpha_halflife``, never below ``alpha_min``."""
+        from training.schedules import halflife
+        return halflife(self.alpha0, self.games, self.alpha_halflife, self.alpha_min)
 
     def config(self) -> dict[str, Any]:
         if self.eval == "ntuple":
@@ -474,6 +499,8 @@ class CheckersTDLearner:
                 "lam": self.lam, "td_leaf": self.td_leaf, "random_plies": self.random_plies,
                 "max_abs_score": self.max_abs_score, "max_plies": self.max_plies, "init": self.init,
                 "init_seed": self.init_seed, "eval_depth": self.eval_depth, "tt_bits": self.tt_bits,
+                **({"start_from": self.start_from} if self.start_from else {}),
+                **({"alpha_min": self.alpha_min} if self.alpha_min else {}),
                 "update": "offline TD(lambda) at the end of each game"}
 
     def weights(self) -> list[np.ndarray]:
@@ -588,6 +615,8 @@ def make_learner(game, **settings: str) -> tuple[CheckersTDLearner, dict[str, An
         init: initial net: material (a copy of the hand-written evaluation), or random (mlp) / zero (ntuple)
         init_seed: seed of the initial random weights
         alpha_halflife: games over which the step size halves
+        alpha_min: the floor of the step-size schedule
+        start_from: a model file whose weights the run starts from instead of init (eval=ntuple: a pattern .npz, its tuples; eval=mlp: a .pt of the same hidden), with a new step-size schedule
         eval_depth: alpha-beta depth of the learner in the periodic evaluation
         tt_bits: the self-play search's transposition table holds 2**tt_bits entries
         eval: the evaluation learned: mlp (the 134-H-1 tanh net, model.pt) or ntuple (the pattern network, model.npz)
