@@ -1,7 +1,14 @@
-"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH][,pvs=true]``.
+"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH][,pvs=true][,contempt=C][,lmr=N]``.
 
 ``pvs=true`` searches by principal-variation search (null windows after each node's first move,
 ``games.checkers.search.search_kernel_egdb``); off by default.
+
+``contempt=C`` scores every draw in the agent's search as -C for itself (+C where the opponent is to
+move), in the evaluation's units (material: a man = 100; the nets: 1000 = a sure win): an agent that
+expects to be the stronger plays on instead of repeating. 0 (default) is the plain search.
+
+``lmr=N`` reduces late quiet moves (after the first N at a node, not the table's move or a killer)
+by one ply, searching them again in full when they beat alpha; 0 (default) is off.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
 ``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
@@ -131,11 +138,12 @@ def egdb_source(egdb: str | None) -> tuple[str, int] | None:
 
 class AlphaBetaAgent:
     def __init__(self, depth=None, time=None, nodes=None, net: Net | PatternEval | None = None, label="material",
-                 egdb: str | None = "auto", pvs: bool = False):
+                 egdb: str | None = "auto", pvs: bool = False, contempt: int = 0, lmr: int = 0):
         if depth is None and time is None and nodes is None:
             depth = 6
         self.depth, self.time, self.nodes = depth, time, nodes
-        self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time), pvs=pvs)
+        self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time), pvs=pvs,
+                                          contempt=contempt, lmr=lmr)
         self.egdb_source = egdb_source(egdb)
         parts = [f"depth={depth}" if depth else "", f"time={time}" if time else "", f"nodes={nodes}" if nodes else ""]
         self.name = "alphabeta:" + ",".join(p for p in parts if p) + ("" if label == "material" else f",eval={label}")
@@ -143,6 +151,10 @@ class AlphaBetaAgent:
             self.name += f",egdb={egdb}"
         if pvs:
             self.name += ",pvs=true"
+        if contempt:
+            self.name += f",contempt={contempt}"
+        if lmr:
+            self.name += f",lmr={lmr}"
         self.last = None
 
     def _load_egdb(self, state) -> None:
@@ -181,7 +193,7 @@ def _ntuple_eval(model: str | None = None) -> str | None:
 @typed_params("agent alphabeta")
 def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
                          eval: Spec | None = None, model: str | None = None, egdb: str = "auto",
-                         pvs: bool = False):
+                         pvs: bool = False, contempt: int = 0, lmr: int = 0):
     d, t, n = depth, time, nodes
     ev = eval or Spec("material", {}, "material")
     model_path = model
@@ -190,6 +202,10 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
     for key, v in (("depth", d), ("time", t), ("nodes", n)):
         if v is not None and v <= 0:
             raise TdplayError(f"agent alphabeta: {key} must be positive")
+    if not 0 <= contempt < 1000:
+        raise TdplayError("agent alphabeta: contempt must be in 0..999 (the evaluation's units)")
+    if lmr < 0:
+        raise TdplayError("agent alphabeta: lmr must be 0 (off) or the moves searched in full before reducing")
     net = None
     if ev.kind == "td":
         model_path = bind(_td_eval, ev.params, "agent alphabeta: eval=td").get("model", model_path)
@@ -205,7 +221,8 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
     elif ev.kind != "material" or ev.params:
         raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material, td:model=PATH "
                           f"or ntuple:model=PATH")
-    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb, pvs=pvs)
+    return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb, pvs=pvs,
+                          contempt=contempt, lmr=lmr)
 
 
 def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:

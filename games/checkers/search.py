@@ -9,7 +9,8 @@
   searched on (captures only, they are compulsory) until a quiet position is reached.
 - Draws inside the search: the draw rule in force (WCDF: 80 plies without capture or man move;
   openspiel: 40 plies without capture) and, under WCDF, any repetition of a position since the last
-  irreversible move (in the search path or the game history) scores 0.
+  irreversible move (in the search path or the game history) scores 0 — or, with a ``contempt`` c,
+  -c for the side that started the search and +c for its opponent (so it plays on where it may).
 - Limits: depth, nodes and time (checked every 2048 nodes); the result of the last completed
   iteration is returned (the first iteration always completes).
 - Endgame databases (``games.checkers.egdb``, optional): a node below the root with at most the
@@ -215,7 +216,7 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
     return search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                               eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                               history, pv_out, 0, None, np.full((1, 1, 1, 1), -1, np.int64),
-                              np.zeros((1, 1), np.int64), False)   # pvs given: one compiled signature
+                              np.zeros((1, 1), np.int64), False, 0, 0)   # pvs, contempt, lmr given: one signature
 
 
 @njit(cache=True)
@@ -233,7 +234,8 @@ def _egdb_score(c, ply):
 @njit(cache=True)
 def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                        eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
-                       history, pv_out, egdb_n, egdb_code, egdb_sig, binom, pvs=False):
+                       history, pv_out, egdb_n, egdb_code, egdb_sig, binom, pvs=False, contempt=0,
+                       lmr=0):
     """Iterative-deepening alpha-beta; returns (root move index, value, nodes, depth completed,
     pv length). The root move index is in ``gen_moves(..., unique=True)`` order; ``pv_out`` gets
     the pv's afterstates as rows (b, w, k).
@@ -249,7 +251,17 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
 
     ``pvs``: principal-variation search. A node's first move is searched with the node's window, every
     later one with a null window just above alpha, and searched again with the full window only when it
-    fails high inside it; the same values at a fixed depth, in fewer nodes where the ordering is good."""
+    fails high inside it; the same values at a fixed depth, in fewer nodes where the ordering is good.
+
+    ``contempt``: every draw inside the search (repetition, the draw rule, a database draw) scores
+    ``-contempt`` where the root's side is to move and ``+contempt`` where its opponent is, so a side
+    that expects to be the stronger avoids drawn lines whose alternatives are worth at least
+    ``-contempt`` (the evaluation's units); 0 is the plain search.
+
+    ``lmr``: late-move reductions. Below the root, at a remaining depth of 3 or more and without a
+    capture on the board, every move after the first ``lmr`` that is neither the table's move nor a
+    killer is searched one ply shallower with a null window just above alpha, and searched again at
+    full depth and window when it beats alpha; 0 is the plain search."""
     quiet_limit = 80 if rules_wcdf else 40
     tt_mask = tt_key.shape[0] - 1
     H = root_hist.shape[0]
@@ -273,7 +285,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     MS = np.empty((MAXPLY + 1, CAP), np.int64)
     MO = np.empty((MAXPLY + 1, CAP), np.int64)     # original generation index
     PN = np.zeros(MAXPLY + 1, np.int64)            # pvs: the move being searched has a null window
-    PR = np.zeros(MAXPLY + 1, np.int64)            # pvs: the next move is that one again, full window
+    PR = np.zeros(MAXPLY + 1, np.int64)            # pvs / lmr: the next move is that one again, in full
     PVB = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
     PVW = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
     PVK = np.zeros((MAXPLY + 2, MAXPLY + 2), np.int64)
@@ -354,8 +366,9 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                 alpha = PA[ply]
                 beta = PBe[ply]
                 if ply > 0:
+                    draw = -contempt if (ply & 1) == 0 else contempt
                     if (not rules_wcdf) and cq >= quiet_limit:
-                        ret = 0
+                        ret = draw
                         mode = 2
                         continue
                     if rules_wcdf and cq >= 4:
@@ -371,15 +384,15 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                                 break
                             j -= 2
                         if rep:
-                            ret = 0
+                            ret = draw
                             mode = 2
                             continue
                     if egdb_code is not None:
                         if popcount(cb | cw) <= egdb_n:
                             c = probe_code(cb, cw, ck, ct, egdb_code, egdb_sig, binom)
                             if c != 0:
-                                if rules_wcdf and cq >= quiet_limit and c != CODE_BASE:
-                                    ret = 0                  # the 40-move rule, unless it has no move
+                                if (rules_wcdf and cq >= quiet_limit and c != CODE_BASE) or c == CODE_DRAW:
+                                    ret = draw               # the 40-move rule (unless it has no move), a draw
                                 else:
                                     ret = _egdb_score(c, ply)
                                 mode = 2
@@ -404,7 +417,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     if bb.count_quiet(cb, cw, ck, ct) == 0:
                         ret = -(MATE - ply)
                     elif rules_wcdf and cq >= quiet_limit:
-                        ret = 0
+                        ret = -contempt if (ply & 1) == 0 else contempt
                     else:
                         ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
                                         fast)
@@ -420,7 +433,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     mode = 2
                     continue
                 if rules_wcdf and cq >= quiet_limit and ply > 0:
-                    ret = 0
+                    ret = -contempt if (ply & 1) == 0 else contempt
                     mode = 2
                     continue
                 if ply >= MAXPLY - 1:
@@ -523,7 +536,13 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                 PQ[c] = nq
                 PD[c] = PD[ply] - 1
                 PN[ply] = 0
-                if pvs and i > 0 and PR[ply] == 0 and PBe[ply] - PA[ply] > 1:
+                if lmr > 0 and ply > 0 and i >= lmr and PR[ply] == 0 and PD[ply] >= 3 and not cap \
+                        and MS[ply, i] < (1 << 28):
+                    PD[c] = PD[ply] - 2                # a late quiet move: one ply less, null window
+                    PA[c] = -PA[ply] - 1
+                    PBe[c] = -PA[ply]
+                    PN[ply] = 2
+                elif pvs and i > 0 and PR[ply] == 0 and PBe[ply] - PA[ply] > 1:
                     PA[c] = -PA[ply] - 1
                     PBe[c] = -PA[ply]
                     PN[ply] = 1
@@ -543,6 +562,12 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
             i = MI[ply] - 1
             if PN[ply] == 1 and PA[ply] < v < PBe[ply]:
                 PN[ply] = 0                  # a null window failed high inside the window: again, in full
+                PR[ply] = 1
+                MI[ply] = i
+                mode = 1
+                continue
+            if PN[ply] == 2 and v > PA[ply]:
+                PN[ply] = 0                  # a reduced move beat alpha: again at full depth and window
                 PR[ply] = 1
                 MI[ply] = i
                 mode = 1
@@ -650,16 +675,18 @@ class CheckersAlphaBeta:
     ``egdb.pieces`` pieces take their database value (see ``search_kernel_egdb``); a root in the
     database is played from it without a search (``result.depth`` 0, ``info["egdb"]`` True).
 
-    ``pvs``: principal-variation search (``search_kernel_egdb``)."""
+    ``pvs``: principal-variation search; ``contempt``: the value of a draw to the side searching is
+    ``-contempt``; ``lmr``: late-move reductions after that many moves (``search_kernel_egdb``). A search with contempt keeps its table for one side: its
+    draw scores are the searching side's."""
 
     def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
-                 game=None, egdb=None, pvs: bool = False):
+                 game=None, egdb=None, pvs: bool = False, contempt: int = 0, lmr: int = 0):
         if game is None:
             from games.checkers.game import Checkers
             game = Checkers()
         self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
         self.egdb = egdb
-        self.pvs = bool(pvs)
+        self.pvs, self.contempt, self.lmr = bool(pvs), int(contempt), int(lmr)
         self._no_db = (None, np.full((1, 1, 1, 1), -1, np.int64), np.zeros((1, 1), np.int64))
         self.reset()
 
@@ -703,7 +730,7 @@ class CheckersAlphaBeta:
                 s.b, s.w, s.k, s.turn, s.quiet, hist, game.rules == "wcdf", max_depth,
                 int(nodes or 0), float(time_limit or 0.0), mode, params, sizes, self.tt_key, self.tt_val,
                 self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv,
-                db_n, code, sig, binom, self.pvs)
+                db_n, code, sig, binom, self.pvs, self.contempt, self.lmr)
         except SystemError as e:
             # Ctrl-C (or a kill turned into KeyboardInterrupt) inside the kernel's clock, which runs in
             # objmode, comes out as a SystemError caused by the interrupt: give the interrupt back
