@@ -1,4 +1,5 @@
-"""Agents: anything with ``reset(game, player, rng)`` and ``act(state) -> move``."""
+"""Agents: anything with ``reset(game, player, rng)`` and ``act(state) -> move``; a searching agent may
+also answer ``move_stats()`` (``MoveStats``), which the arena records with each game."""
 from __future__ import annotations
 
 from typing import Any, Protocol, runtime_checkable
@@ -21,6 +22,29 @@ class Agent(Protocol):
         """Return a legal full move for ``state`` (a decision node of the agent's seat)."""
 
 
+class MoveStats:
+    """The totals of an agent's searches since its last ``reset``, for ``move_stats()`` (optional in the
+    agent protocol): how many moves it searched, the depths they completed and their nodes, so that a
+    match at a fixed time per move can say the depth each side reached. A move answered without a
+    search (depth 0: an endgame database, a single legal move) is not counted."""
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.searched, self.depth, self.nodes = 0, 0, 0
+
+    def add(self, result: Any) -> None:
+        """Count one ``SearchResult``."""
+        if result is not None and int(result.depth) > 0:
+            self.searched += 1
+            self.depth += int(result.depth)
+            self.nodes += int(result.nodes)
+
+    def as_dict(self) -> dict[str, int]:
+        return {"searched": self.searched, "depth": self.depth, "nodes": self.nodes}
+
+
 class RandomAgent:
     """Uniformly random legal move (the floor of every ladder)."""
 
@@ -39,16 +63,23 @@ class SearchAgent:
 
     def __init__(self, game: Game, search: Any, name: str = "search"):
         self.game, self.search, self.name = game, search, name
+        self.stats = MoveStats()
 
     def reset(self, game: Game, player: int, rng: np.random.Generator) -> None:
         self.player, self.rng = player, rng
         self.search.reset()
+        self.stats.clear()
 
     def analyse(self, state: State):
         return self.search.search(state)
 
     def act(self, state: State) -> Any:
-        return self.search.search(state).move
+        result = self.search.search(state)
+        self.stats.add(result)
+        return result.move
+
+    def move_stats(self) -> dict[str, int]:
+        return self.stats.as_dict()
 
 
 @typed_params("agent random")

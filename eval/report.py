@@ -121,6 +121,15 @@ def sections(s: Any, markdown: bool = False) -> list[str]:
                          f"{_pct(p.score)}{ci}", _pm(p.points, p.points_ci), reasons])
         out += _table(head, rows, markdown)
         out += ["", "(results by reason: agent wins / draws / opponent wins)", ""]
+    stats = getattr(s, "move_stats", None) or {}
+    if stats:
+        out += [f"{h}Search per move (moves searched; the depth each completed and its nodes, means)", ""]
+        rows = [[label[a], f"{st['searched']:,}",
+                 f"{st['depth'] / st['searched']:.1f}" if st.get("searched") else "—",
+                 f"{st['nodes'] / st['searched']:,.0f}" if st.get("searched") else "—"]
+                for a, st in ((a, stats[a]) for a in s.agents if a in stats)]
+        out += _table(["agent", "moves searched", "depth", "nodes"], rows, markdown)
+        out.append("")
     if s.ratings is not None:
         r = s.ratings
         kind = "head-to-head on the same seeds" if s.num_players == 1 else "all games"

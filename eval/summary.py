@@ -102,6 +102,7 @@ class Summary:
     sprt: Any = None
     mean_seconds: float = math.nan
     mean_think: float = math.nan
+    move_stats: dict[str, dict[str, int]] = field(default_factory=dict)   # agent spec -> summed totals
 
     def lines(self) -> list[str]:
         return text_tables(self)
@@ -193,4 +194,17 @@ def summarise(header: dict[str, Any], records: Sequence[dict[str, Any]], bootstr
     think = [r["think"] for r in recs]
     return Summary(header["game"], header["num_players"], list(specs), header["mode"], pairs_out, solo_out,
                    ratings, len(recs), mean_seconds=float(np.mean(secs)) if secs else math.nan,
-                   mean_think=float(np.mean(think)) if think else math.nan)
+                   mean_think=float(np.mean(think)) if think else math.nan, move_stats=sum_move_stats(specs, recs))
+
+
+def sum_move_stats(specs: Sequence[str], recs: Sequence[dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """Each agent's search totals over the games (the records' ``move_stats``, per seat): moves searched,
+    depths completed and nodes; agents that report none are left out."""
+    out: dict[str, dict[str, int]] = {}
+    for r in recs:
+        for k, st in zip(r["agents"], r.get("move_stats") or []):
+            if st:
+                tot = out.setdefault(specs[k], {})
+                for key, v in st.items():
+                    tot[key] = tot.get(key, 0) + int(v)
+    return out

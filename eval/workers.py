@@ -27,6 +27,15 @@ def _summary(game: Game, s: Any) -> dict[str, Any]:
     return {k: (v.item() if hasattr(v, "item") else v) for k, v in dict(game.summary(s)).items()}
 
 
+def _move_stats(agents: Sequence[Any], seats: Sequence[int]) -> list[dict[str, int] | None]:
+    """Each seat's search totals for the game just played (``Agent.move_stats``), None where it has none."""
+    out = []
+    for k in seats:
+        f = getattr(agents[k], "move_stats", None)
+        out.append({key: int(v) for key, v in f().items()} if callable(f) else None)
+    return out
+
+
 def play_batch(agents: Sequence[Any], specs: Sequence[str], seed: int, job: Job) -> dict[str, Any]:
     """Play a batch job: the agent plays ``job.games`` whole games itself (``play_games(n, seed)`` -> the
     games' returns, lengths, summary columns and the CPU seconds of the play, compilation excluded)."""
@@ -71,6 +80,7 @@ def play_job(game: Game, agents: Sequence[Any], specs: Sequence[str], seed: int,
             "opening": job.opening, "moves": played.moves, "returns": [float(x) for x in returns],
             "winner": winner, "reason": reason, "forfeit": forfeit, "error": error, "length": played.decisions,
             "summary": _summary(game, s), "final": game.to_text(s),
+            "move_stats": _move_stats(agents, job.seats),
             "think": round(played.think, 6), "seconds": round(time.perf_counter() - t0, 6),
             "cpu": round(time.process_time() - c0, 6)}
 

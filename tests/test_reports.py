@@ -101,6 +101,31 @@ def test_tile_rates_of_a_real_2048_arena_match_the_final_boards(tmp_path):
             assert rows[spec][f"≥{t}"] == f"{100 * sum(x >= t for x in ts) / len(ts):.1f}%", (spec, t, ts)
 
 
+def test_a_match_reports_the_depth_each_agent_reached_per_move(tmp_path):
+    """A searching agent's ``move_stats`` go into each game's record, and the report's search table is
+    their sums over the games: a fixed-depth agent's depth is its depth (less only where a search ends
+    early on a forced result), a node-limited one's what it reached; an agent without a search has none."""
+    specs = ["alphabeta:depth=3,egdb=off", "alphabeta:nodes=3000,egdb=off", "random"]
+    s = Tournament("checkers", TournamentConfig(specs, games=2, seed=3, out=str(tmp_path), bootstrap=0)).run()
+    write_report(s, str(tmp_path))
+    _, recs = read_results(str(tmp_path / RESULTS))
+    tot = {}
+    for r in recs:
+        for k, st in zip(r["agents"], r["move_stats"]):
+            if specs[k] == "random":
+                assert st is None
+                continue
+            assert 0 < st["searched"] and st["depth"] <= (3 if k == 0 else 99) * st["searched"]
+            t = tot.setdefault(specs[k], [0, 0, 0])
+            t[0], t[1], t[2] = t[0] + st["searched"], t[1] + st["depth"], t[2] + st["nodes"]
+    assert s.move_stats == {a: dict(zip(("searched", "depth", "nodes"), v)) for a, v in tot.items()}
+    label = dict(zip(specs, labels(specs)))
+    rows = {x["agent"]: x for x in _md_table(open(tmp_path / "report.md").read(), "agent | moves searched")}
+    for a, (n, d, nodes) in tot.items():
+        assert rows[label[a]]["depth"] == f"{d / n:.1f}" and rows[label[a]]["moves searched"] == f"{n:,}"
+    assert 2.5 < tot[specs[0]][1] / tot[specs[0]][0] <= 3.0 and label["random"] not in rows
+
+
 # --- agent labels ---------------------------------------------------------------------------------
 
 LONG1 = "td:model=models/backgammon/model.pt,ply=1"

@@ -43,6 +43,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from engine.agents import MoveStats
 from engine.game import TdplayError
 from engine.params import Spec, bind, split_items, typed_params
 from engine.search import Limits, SearchResult
@@ -156,6 +157,7 @@ class AlphaBetaAgent:
         if lmr:
             self.name += f",lmr={lmr}"
         self.last = None
+        self.stats = MoveStats()
 
     def _load_egdb(self, state) -> None:
         src = self.egdb_source
@@ -171,13 +173,19 @@ class AlphaBetaAgent:
         self.game, self.player = game, player
         self.searcher.game = game
         self.searcher.reset()
+        self.stats.clear()
 
     def act(self, state):
         self._load_egdb(state)
         self.last = self.searcher.search(state)
         if self.last.move is None:
             raise TdplayError("alphabeta: no legal move in this position")
+        self.stats.add(self.last)
         return self.last.move
+
+    def move_stats(self) -> dict[str, int]:
+        """This game's searched moves, their completed depths and nodes (the arena's depth per move)."""
+        return self.stats.as_dict()
 
 
 def _td_eval(model: str | None = None) -> str | None:
