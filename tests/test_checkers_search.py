@@ -66,9 +66,10 @@ def test_search_value_matches_minimax(fen, depth):
     if depth == 4 and bin(s.b | s.w).count("1") > 20 and s.k == 0 and fen != "start":
         pytest.skip("too slow for plain Python")
     want = _minimax(s.b, s.w, s.k, s.turn, s.quiet, depth, 0, [(s.b, s.w, s.k, s.turn)])
-    for pvs in (False, True):                    # principal-variation search: the same values
-        r = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=14, game=G, pvs=pvs).search(s)
-        assert r.value == want, pvs
+    for pvs, aspiration in ((False, 0), (True, 0), (False, 1), (True, 30)):   # the same values
+        r = CheckersAlphaBeta(None, Limits(depth=depth), tt_bits=14, game=G, pvs=pvs,
+                              aspiration=aspiration).search(s)
+        assert r.value == want, (pvs, aspiration)
         assert r.move in G.legal_moves(s) and r.pv[0] == r.move
 
 
@@ -87,6 +88,16 @@ def test_contempt_scores_draws_against_the_searching_side(fen, quiet, contempt):
         assert r.value == want, depth
     if fen.startswith("B:WK20") and quiet == 77:    # two kings each, three plies from the draw rule
         assert r.value == -contempt
+
+
+def test_aspiration_windows_keep_the_values_of_the_full_window():
+    """Aspiration windows (from depth 4, re-searched in full on a fail either way) give the full-window
+    values at depth 9 on the bench positions, narrow windows (that fail often) and wide ones alike."""
+    for fen in POSITIONS:
+        plain = CheckersAlphaBeta(None, Limits(depth=9), tt_bits=16, game=G).search(_state(fen))
+        for a in (1, 20, 200):
+            r = CheckersAlphaBeta(None, Limits(depth=9), tt_bits=16, game=G, aspiration=a).search(_state(fen))
+            assert r.value == plain.value and r.depth == plain.depth, (fen, a)
 
 
 def test_pvs_finds_the_same_values_in_fewer_nodes():
@@ -207,10 +218,11 @@ def test_agents(tmp_path):
     assert p.act(s) in G.legal_moves(s)
     with pytest.raises(TdplayError, match="pvs"):
         load_agent(G, "alphabeta:depth=4,pvs=maybe")
-    c = load_agent(G, "alphabeta:time=0.1,contempt=20,lmr=3")
-    assert (c.searcher.contempt, c.searcher.lmr, c.name) == (20, 3, "alphabeta:time=0.1,contempt=20,lmr=3")
-    assert (a.searcher.contempt, a.searcher.lmr) == (0, 0)
-    for bad in ("contempt=-5", "contempt=5000", "lmr=-1", "lmr=x"):
+    c = load_agent(G, "alphabeta:time=0.1,contempt=20,lmr=3,aspiration=40")
+    assert (c.searcher.contempt, c.searcher.lmr, c.searcher.aspiration) == (20, 3, 40)
+    assert c.name == "alphabeta:time=0.1,contempt=20,lmr=3,aspiration=40"
+    assert (a.searcher.contempt, a.searcher.lmr, a.searcher.aspiration) == (0, 0, 0)
+    for bad in ("contempt=-5", "contempt=5000", "lmr=-1", "lmr=x", "aspiration=-2"):
         with pytest.raises(TdplayError, match=bad.split("=")[0]):
             load_agent(G, f"alphabeta:depth=4,{bad}")
     assert expand_ladder("alphabeta:depth=2/4/6/8") == [f"alphabeta:depth={d}" for d in (2, 4, 6, 8)]

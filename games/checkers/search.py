@@ -216,7 +216,7 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
     return search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                               eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                               history, pv_out, 0, None, np.full((1, 1, 1, 1), -1, np.int64),
-                              np.zeros((1, 1), np.int64), False, 0, 0)   # pvs, contempt, lmr given: one signature
+                              np.zeros((1, 1), np.int64), False, 0, 0, 0)   # options given: one signature
 
 
 @njit(cache=True)
@@ -235,7 +235,7 @@ def _egdb_score(c, ply):
 def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                        eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                        history, pv_out, egdb_n, egdb_code, egdb_sig, binom, pvs=False, contempt=0,
-                       lmr=0):
+                       lmr=0, aspiration=0):
     """Iterative-deepening alpha-beta; returns (root move index, value, nodes, depth completed,
     pv length). The root move index is in ``gen_moves(..., unique=True)`` order; ``pv_out`` gets
     the pv's afterstates as rows (b, w, k).
@@ -261,7 +261,11 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     ``lmr``: late-move reductions. Below the root, at a remaining depth of 3 or more and without a
     capture on the board, every move after the first ``lmr`` that is neither the table's move nor a
     killer is searched one ply shallower with a null window just above alpha, and searched again at
-    full depth and window when it beats alpha; 0 is the plain search."""
+    full depth and window when it beats alpha; 0 is the plain search.
+
+    ``aspiration``: from depth 4 on, each iteration searches the root with the window (v - a, v + a)
+    around the previous iteration's value v, and searches the same depth again with the full window
+    when the value falls outside it; 0 is the full window throughout."""
     quiet_limit = 80 if rules_wcdf else 40
     tt_mask = tt_key.shape[0] - 1
     H = root_hist.shape[0]
@@ -332,7 +336,10 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     pv_out[0, 2] = MK[0, pick]
                     return pick, pick_v, root_count, 0, 1
 
-    for depth in range(1, max_depth + 1):
+    depth = 1
+    window_lo = -INF               # the root's window: (-INF, INF), or the aspiration window
+    window_hi = INF
+    while depth <= max_depth:
         # ---- one iteration --------------------------------------------------------------
         ply = 0
         PB[0] = b
@@ -340,8 +347,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
         PK[0] = k
         PQ[0] = quiet
         PD[0] = depth
-        PA[0] = -INF
-        PBe[0] = INF
+        PA[0] = window_lo
+        PBe[0] = window_hi
         ret = 0
         mode = 0          # 0 = enter node at ply, 1 = next move at ply, 2 = return `ret` from ply
         while True:
@@ -601,6 +608,12 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
             mode = 1
         if aborted:
             break
+        if BEST[0] <= window_lo or BEST[0] >= window_hi:
+            # the value fell outside the aspiration window: the same depth again, with the full window
+            window_lo = -INF
+            window_hi = INF
+            root_count = gen_moves(b, w, k, t, MB[0], MW[0], MK[0], dummy_paths, dummy_len, 0, False, True)
+            continue
         # iteration complete
         best_val = BEST[0]
         best_idx = MO[0, BIDX[0]]
@@ -616,6 +629,10 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
             break
         if time_limit > 0 and _now() - t_start >= time_limit * 0.5:
             break
+        if aspiration > 0 and depth >= 3:
+            window_lo = best_val - aspiration
+            window_hi = best_val + aspiration
+        depth += 1
     return best_idx, best_val, nodes, done_depth, pv_len
 
 
@@ -676,17 +693,19 @@ class CheckersAlphaBeta:
     database is played from it without a search (``result.depth`` 0, ``info["egdb"]`` True).
 
     ``pvs``: principal-variation search; ``contempt``: the value of a draw to the side searching is
-    ``-contempt``; ``lmr``: late-move reductions after that many moves (``search_kernel_egdb``). A search with contempt keeps its table for one side: its
+    ``-contempt``; ``lmr``: late-move reductions after that many moves; ``aspiration``: the half-width
+    of the root's aspiration window (``search_kernel_egdb``). A search with contempt keeps its table for one side: its
     draw scores are the searching side's."""
 
     def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
-                 game=None, egdb=None, pvs: bool = False, contempt: int = 0, lmr: int = 0):
+                 game=None, egdb=None, pvs: bool = False, contempt: int = 0, lmr: int = 0,
+                 aspiration: int = 0):
         if game is None:
             from games.checkers.game import Checkers
             game = Checkers()
         self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
         self.egdb = egdb
-        self.pvs, self.contempt, self.lmr = bool(pvs), int(contempt), int(lmr)
+        self.pvs, self.contempt, self.lmr, self.aspiration = bool(pvs), int(contempt), int(lmr), int(aspiration)
         self._no_db = (None, np.full((1, 1, 1, 1), -1, np.int64), np.zeros((1, 1), np.int64))
         self.reset()
 
@@ -730,7 +749,7 @@ class CheckersAlphaBeta:
                 s.b, s.w, s.k, s.turn, s.quiet, hist, game.rules == "wcdf", max_depth,
                 int(nodes or 0), float(time_limit or 0.0), mode, params, sizes, self.tt_key, self.tt_val,
                 self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv,
-                db_n, code, sig, binom, self.pvs, self.contempt, self.lmr)
+                db_n, code, sig, binom, self.pvs, self.contempt, self.lmr, self.aspiration)
         except SystemError as e:
             # Ctrl-C (or a kill turned into KeyboardInterrupt) inside the kernel's clock, which runs in
             # objmode, comes out as a SystemError caused by the interrupt: give the interrupt back
