@@ -98,7 +98,7 @@ def test_default_opponent_is_the_shipped_pattern_net_then_the_mlp_then_material(
     without either, saying so; the hint searches with the opponent's own evaluation."""
     from games.checkers import terminal
     spec, note = terminal.default_spec(0.5)
-    assert spec == f"alphabeta:time=0.5,eval=ntuple:model={terminal.DEFAULT_PATTERNS}" and note is None
+    assert spec == f"alphabeta:time=0.5,eval=ntuple:model={terminal.DEFAULT_PATTERNS},lmr=3" and note is None
     assert Path(terminal.DEFAULT_PATTERNS).is_file()
     out = io.StringIO()
     rc = COMMANDS["play"](["checkers", "--time", "0.05"], stdin=io.StringIO("hint\n11-15\n"), stdout=out)
@@ -106,7 +106,7 @@ def test_default_opponent_is_the_shipped_pattern_net_then_the_mlp_then_material(
     assert "White (engine) plays" in out.getvalue()
     monkeypatch.setattr(terminal, "DEFAULT_PATTERNS", str(ROOT / "no-such.npz"))
     spec, note = terminal.default_spec(2)
-    assert spec == f"alphabeta:time=2,eval=td:model={terminal.DEFAULT_MODEL}" and "shipped MLP" in note
+    assert spec == f"alphabeta:time=2,eval=td:model={terminal.DEFAULT_MODEL},lmr=3" and "shipped MLP" in note
     monkeypatch.setattr(terminal, "DEFAULT_MODEL", str(ROOT / "no-such.pt"))
     spec, note = terminal.default_spec(2)
-    assert spec == "alphabeta:time=2" and "heuristic" in note
+    assert spec == "alphabeta:time=2,lmr=3" and "heuristic" in note

@@ -17,6 +17,8 @@ from engine.terminal import TerminalPlay
 DEFAULT_MODEL = str(Path(__file__).resolve().parents[2] / "models" / "checkers" / "model.pt")   # Checkers.default_model
 # the shipped pattern net: 69.3% against the MLP above at equal time (0.1 s a move, 624 games)
 DEFAULT_PATTERNS = str(Path(DEFAULT_MODEL).with_name("patterns.npz"))
+# the alpha-beta options kept after a fixed-time self-match (BENCHMARKS.md): late-move reductions
+SEARCH = "lmr=3"
 NAMES = ("Black", "White")
 
 PLAY_HELP = """commands:
@@ -30,13 +32,14 @@ PLAY_HELP = """commands:
 
 def default_spec(time_s: float) -> tuple[str, str | None]:
     """(the default opponent, a note if it is not the strongest): the shipped pattern net in alpha-beta at
-    ``time_s`` per move; the shipped MLP if that file is missing; the heuristic alpha-beta without either."""
+    ``time_s`` per move with the search options that won their fixed-time self-matches (``SEARCH``); the
+    shipped MLP if that file is missing; the heuristic alpha-beta without either."""
     if os.path.isfile(DEFAULT_PATTERNS):
-        return f"alphabeta:time={time_s:g},eval=ntuple:model={DEFAULT_PATTERNS}", None
+        return f"alphabeta:time={time_s:g},eval=ntuple:model={DEFAULT_PATTERNS},{SEARCH}", None
     if os.path.isfile(DEFAULT_MODEL):
-        return (f"alphabeta:time={time_s:g},eval=td:model={DEFAULT_MODEL}",
+        return (f"alphabeta:time={time_s:g},eval=td:model={DEFAULT_MODEL},{SEARCH}",
                 f"note: no shipped pattern net at {DEFAULT_PATTERNS}; playing the shipped MLP instead")
-    return (f"alphabeta:time={time_s:g}",
+    return (f"alphabeta:time={time_s:g},{SEARCH}",
             f"note: no shipped model at {DEFAULT_PATTERNS} or {DEFAULT_MODEL}; playing the heuristic alpha-beta instead")
 
 
