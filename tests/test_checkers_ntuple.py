@@ -194,6 +194,10 @@ def test_start_from_a_model_file_and_the_alpha_floor(tmp_path):
     assert second.games == 0 and second.alpha() == 0.5 and second.config()["start_from"] == pattern_path
     second.games = 10
     assert second.alpha() == 0.1                       # 0.5 / 2**10 is below the floor
+    from training.schedules import halflife
+    for games in (0, 1, 3, 10):                        # the schedule is the training layer's rule
+        second.games = games
+        assert second.alpha() == halflife(0.5, games, 1, 0.1)
     mlp, _ = make_learner(G, depth="1", hidden="4")
     mlp.play_episodes(1, 0)
     mlp.save_model(mlp_path)

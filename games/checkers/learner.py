@@ -486,9 +486,11 @@ class CheckersTDLearner:
         self._ufix = np.zeros(self.max_plies + 2, np.float32)
 
     def alpha(self) -> float:
-        """The step size after ``games`` games: halving every ``alpha_halflife``, never below ``alpha_min``."""
-        from training.schedules import halflife
-        return halflife(self.alpha0, self.games, self.alpha_halflife, self.alpha_min)
+        """The step size after ``games`` games: halving every ``alpha_halflife``, never below ``alpha_min``
+        (``training.schedules.halflife``'s rule; a game does not import the training layer)."""
+        if self.alpha_halflife <= 0:
+            return max(self.alpha_min, self.alpha0)
+        return max(self.alpha_min, self.alpha0 * 0.5 ** (self.games / self.alpha_halflife))
 
     def config(self) -> dict[str, Any]:
         if self.eval == "ntuple":
