@@ -372,8 +372,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                 d = PD[ply]
                 alpha = PA[ply]
                 beta = PBe[ply]
+                draw = -contempt if (ply & 1) == 0 else contempt    # a draw's score here (contempt)
                 if ply > 0:
-                    draw = -contempt if (ply & 1) == 0 else contempt
                     if (not rules_wcdf) and cq >= quiet_limit:
                         ret = draw
                         mode = 2
@@ -424,7 +424,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     if bb.count_quiet(cb, cw, ck, ct) == 0:
                         ret = -(MATE - ply)
                     elif rules_wcdf and cq >= quiet_limit:
-                        ret = -contempt if (ply & 1) == 0 else contempt
+                        ret = draw
                     else:
                         ret = _evaluate(cb, cw, ck, ct, cq, quiet_limit, eval_mode, params, sizes, feat, buf,
                                         fast)
@@ -440,7 +440,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                     mode = 2
                     continue
                 if rules_wcdf and cq >= quiet_limit and ply > 0:
-                    ret = -contempt if (ply & 1) == 0 else contempt
+                    ret = draw
                     mode = 2
                     continue
                 if ply >= MAXPLY - 1:
