@@ -64,6 +64,7 @@ deterministic — use it for speed, not for reproducible runs.
 """
 from __future__ import annotations
 
+import sys
 import threading
 from typing import Any
 
@@ -240,6 +241,7 @@ def _td0_loop(cand, learn, W, E, A, L, tbl, n, seed, alpha, use_tc, scores, leng
     return err, nupd
 
 
+_this = sys.modules[__name__]   # see the entry kernels below: functions named through a module are cacheable
 _PRESET_TD0 = {1: _pk.td0_1, 2: _pk.td0_2, 3: _pk.td0_3, 4: _pk.td0_4}
 
 
@@ -254,15 +256,21 @@ def train_td0_kernel(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, m
     pid = preset_id(L)
     if not use_tc and pid in _PRESET_TD0:
         return _PRESET_TD0[pid](W, L, tbl, n, seed, alpha, scores, lengths, maxexp)
-    return _td0_loop(_candidates_generic, _learn_plain_generic, W, E, A, L, tbl, n, seed, alpha, use_tc,
-                     scores, lengths, maxexp)
+    return _td0_generic(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxexp)
+
+
+@njit(cache=True, nogil=True)
+def _td0_generic(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxexp):
+    return _td0_loop(_this._candidates_generic, _this._learn_plain_generic, W, E, A, L, tbl, n, seed, alpha,
+                     use_tc, scores, lengths, maxexp)
 
 
 # Entry kernels that name their candidates function instead of taking it as an argument: a kernel called
 # from Python with a function argument is typed by that function object, which is new in every process,
-# so numba's cache never hits and every run compiled the whole loop again (about 35 s). The preset networks
-# (4x6patt ...) get such entries below; the generic layout's cannot be cached (numba refuses it as using
-# "dynamic globals"), so TC / generic TD(0) and generic backward runs still compile in each process.
+# so numba's cache never hits and every run compiled the whole loop again (about 35 s). They name it as a
+# module attribute (``_pk.candidates1``, ``_this._candidates_generic``): a function read from a module is a
+# compile-time constant, whereas one read as a plain global is lowered as the object's address, which numba
+# refuses to cache ("dynamic globals").
 
 
 @njit(cache=True, nogil=True)
@@ -700,10 +708,15 @@ def train_backward_kernel(W, E, A, L, tbl, n: int, seed: int, alpha: float, lam:
     if kernel is not None:
         return kernel(W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, min_len, at,
                       rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves)
-    # the generic candidates cannot be named by a cached kernel (numba: "dynamic globals"), so the
-    # generic layout compiles this loop in each process, as before
-    return _backward_loop(_candidates_generic, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, min_len, at,
-                          rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves)
+    return _backward_generic(W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, min_len, at,
+                             rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves)
+
+
+@njit(cache=True, nogil=True)
+def _backward_generic(W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, min_len, at, rst_i, rst_b, scores,
+                      lengths, maxexp, starts, pscores, pmoves):
+    return _backward_loop(_this._candidates_generic, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart,
+                          min_len, at, rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves)
 
 
 class NTupleLearner:
