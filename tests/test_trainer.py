@@ -174,6 +174,34 @@ def test_periodic_evaluation_plays_the_learner_against_the_opponent(tmp_path):
     assert float(last["score"]) > 0.6 and 0 < float(last["ci"]) < 0.3
 
 
+def test_an_error_between_chunks_keeps_the_games_played_and_one_inside_a_chunk_does_not(tmp_path):
+    def broken_evaluation(*args, **kw):
+        raise RuntimeError("evaluation broke")
+
+    g = TicTacToe()
+    learner = TorchTDLearner(g, g.encoder(), hidden=(16,), alpha=0.2, lam=0.7, epsilon=0.1, init_seed=1)
+    cfg = TrainConfig(games=100, chunk=10, checkpoint_every=20, out=str(tmp_path), seed=1, tensorboard=False,
+                      progress=False, eval_every=30, eval_games=10, eval_opponent="random")
+    with pytest.raises(RuntimeError, match="evaluation broke"):
+        SelfPlayTrainer(g, learner, cfg, evaluation=broken_evaluation).run()
+    # the last periodic checkpoint was at 20 games; the error came after game 30's chunk: kept
+    assert load_checkpoint(str(tmp_path / "checkpoint.pt"), game=g.name)["games_played"] == 30
+    resumed = make(tmp_path, 100, eval_every=30, eval_games=10, eval_opponent="random")
+    resumed.run(resume=True)   # the evaluation that failed is played first, then the run goes on
+    with open(tmp_path / "eval.csv") as f:
+        assert [line.split(",")[0] for line in f.read().split()[1:]] == ["30", "60", "90"]
+
+    def broken_chunk(n, seed):
+        raise RuntimeError("chunk broke")
+
+    make(tmp_path / "b", 100).run()
+    again = make(tmp_path / "b", 200)
+    again.learner.play_episodes = broken_chunk
+    with pytest.raises(RuntimeError, match="chunk broke"):
+        again.run(resume=True)
+    assert load_checkpoint(str(tmp_path / "b" / "checkpoint.pt"), game=g.name)["games_played"] == 100
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_tdplay_train_stops_on_kill_like_ctrl_c_even_in_the_background(tmp_path, sig):
     """``kill`` / ``kill -INT`` of a background run (whose shell ignores SIGINT) ends it with the

@@ -22,6 +22,7 @@ import csv
 import json
 import os
 import signal
+import sys
 import threading
 import time
 from dataclasses import asdict, dataclass, field
@@ -296,6 +297,19 @@ class SelfPlayTrainer:
                     hold.holding = True
                     self.save()
                 interrupted = True
+                raise
+            except Exception:
+                # an error between chunks (an evaluation, a log write, the progress bar): the learner's
+                # state is still the one games_played describes, so the games since the last checkpoint
+                # are kept; an error inside a chunk may have left the weights half-updated: not saved
+                if not in_chunk and self.checkpoint_games != self.games_played:
+                    hold.holding = True
+                    try:
+                        self.save()
+                        print(f"tdplay: saved a checkpoint at {self.games_played:,} games before stopping on "
+                              "the error below", file=sys.stderr)
+                    except Exception:  # noqa: BLE001 - the original error is the one to report
+                        pass
                 raise
             finally:
                 close = getattr(self.learner, "close", None)     # a learner's worker processes, if any
