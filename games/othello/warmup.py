@@ -26,3 +26,5 @@ def warmup(game) -> None:
     kids = np.zeros((BOARD.max_moves, 64), np.int8)
     expand(BOARD.starts()[0], kids, np.zeros(BOARD.max_moves), np.zeros(BOARD.max_moves, np.bool_))
     OthelloAlphaBeta(net_evaluation(BOARD.network("snakes")), Limits(depth=2)).search(s)
+    learner, _ = game.learner()(game)                                # tdplay train othello's self-play
+    learner.play_episodes(1, 0)
