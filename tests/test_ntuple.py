@@ -316,3 +316,37 @@ def test_a_board_brings_its_own_learner_and_run_defaults():
     from training.learner import learner_settings
     shown = {k: d for k, d, _ in learner_settings(make_learner, Tuned())[0]}
     assert shown["alpha"] == 0.05 and shown["lam"] == 0.5 and shown["tc"] is False
+
+
+def test_selfplay_entry_is_made_once_for_a_module_kernel_only():
+    """(The learner's kernel, now run through the entry, is checked against the Python reference above.)"""
+    from numba import njit
+
+    from training.ntuple_learner import selfplay_entry
+
+    assert selfplay_entry(ttt_expand) is selfplay_entry(ttt_expand) is not None
+    local = njit(lambda cells, kids, rewards, done: 0)
+    assert selfplay_entry(local) is None            # not a module-level kernel: the plain call is used
+
+
+@pytest.mark.slow
+def test_selfplay_runs_through_a_cached_entry_that_a_new_process_loads(tmp_path):
+    """A kernel handed a numba function from Python is typed by that object, new in each process, so numba
+    never finds it in its cache; the learner's generated entry names the expand through its module."""
+    import os
+    import subprocess
+    import sys
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    code = ("from toygames import NTupleTicTacToe, TTT_BOARD\n"
+            "from training.ntuple_learner import NTupleTDLearner, selfplay_entry\n"
+            "lr = NTupleTDLearner(NTupleTicTacToe(), board=TTT_BOARD)\n"
+            "lr.play_episodes(3, 1)\n"
+            "s = selfplay_entry(TTT_BOARD.expand).stats\n"
+            "print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), PYTHONPATH=os.pathsep.join([here, os.path.dirname(here)]))
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+            for _ in range(2)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr[-2000:] + runs[1].stderr[-2000:]
+    first, second = (r.stdout.split() for r in runs)
+    assert first == ["0", "1"] and second == ["1", "0"]  # compiled (and saved) once, then loaded from the cache
