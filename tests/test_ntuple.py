@@ -142,7 +142,9 @@ def test_2048_gather_and_update_equal_the_general_kernels(preset, boards_2048):
     from games.g2048.learner import _learn_tc_at, _sum_at
     from games.g2048.ntuple import PRESET_IDS, NTupleNet, nt_indices, nt_value, unpack_cells
     fast = NTupleNet(preset)
-    fast.weights[:] = np.random.default_rng(6).random(fast.size, dtype=np.float32) - np.float32(0.5)
+    # random weights, a block of 2^20 repeated (random over the whole 0.5-1 G table costs seconds)
+    block = np.random.default_rng(6).random(1 << 20, dtype=np.float32) - np.float32(0.5)
+    fast.weights.reshape(-1, 1 << 20)[:] = block
     gen = NTupleNetwork(16, 16, fast.patterns, square_symmetries(4), weights=fast.weights.copy())
     W, L = fast.kernel_args()
     G, GL = gen.kernel_args()
@@ -166,9 +168,8 @@ def test_2048_gather_and_update_equal_the_general_kernels(preset, boards_2048):
             _learn_tc_at(W, E1, A1, buf, 0, F, target, scale)
             sparse_tc_step(G, E2, A2, gi, 0, F, target, scale)
         np.testing.assert_array_equal(W[buf], G[buf])                # update by update, bit for bit
-    np.testing.assert_array_equal(W, G)                              # and nothing else moved
-    np.testing.assert_array_equal(E1, E2)
-    np.testing.assert_array_equal(A1, A2)
+    for x, y in ((W, G), (E1, E2), (A1, A2)):                        # and nothing else moved (bit for bit)
+        assert np.array_equal(x.view(np.uint32), y.view(np.uint32))
     assert len(boards_2048) >= 300
 
 
