@@ -48,7 +48,13 @@ def warmup(game) -> None:
     one = np.zeros(1, np.float32)
     sc, ln, mx = (np.zeros(2, np.int64) for _ in range(3))
     train_td0_reference_kernel(net.weights.copy(), one, one, net.layout(), B.TABLES, 2, 0, 0.1, False, sc, ln, mx)
+    default = preset.net                                             # bench times it on 4x6patt, the default net
+    train_td0_reference_kernel(default.weights, one, one, default.layout(), B.TABLES, 2, 0, 0.1, False, sc, ln, mx)
     s = next(x for x in states if game.current_player(x) == 0)
+    for one_net in (net, default):                                   # NTupleNet's Python API: values, update, indices
+        one_net.value(int(s.board))
+        one_net.update(int(s.board), 0.0, 0.1)
+        one_net.indices(int(s.board))
     for ply in (1, 2, 3):                                            # play / hint / arena / bench (c)
         ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=8)
         ex.scores(s.board)

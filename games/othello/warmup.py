@@ -26,5 +26,11 @@ def warmup(game) -> None:
     kids = np.zeros((BOARD.max_moves, 64), np.int8)
     expand(BOARD.starts()[0], kids, np.zeros(BOARD.max_moves), np.zeros(BOARD.max_moves, np.bool_))
     OthelloAlphaBeta(net_evaluation(BOARD.network("snakes")), Limits(depth=2)).search(s)
+    net = BOARD.network("snakes")                                    # the network's Python API (ntuple agents)
+    starts = BOARD.starts()
+    net.value(starts[0])
+    net.values(starts)
+    net.indices(starts[0])
+    net.update(starts[0], 0.0, 0.1)
     learner, _ = game.learner()(game)                                # tdplay train othello's self-play
     learner.play_episodes(1, 0)
