@@ -25,9 +25,9 @@ def warmup(game) -> None:
     from games.othello.learner import BOARD, expand
     kids = np.zeros((BOARD.max_moves, 64), np.int8)
     expand(BOARD.starts()[0], kids, np.zeros(BOARD.max_moves), np.zeros(BOARD.max_moves, np.bool_))
-    OthelloAlphaBeta(net_evaluation(BOARD.network("snakes")), Limits(depth=2)).search(s)
-    net = BOARD.network("snakes")                                    # the network's Python API (ntuple agents)
-    starts = BOARD.starts()
+    net = BOARD.network("snakes")
+    OthelloAlphaBeta(net_evaluation(net), Limits(depth=2)).search(s)
+    starts = BOARD.starts()                                          # the network's Python API (ntuple agents)
     net.value(starts[0])
     net.values(starts)
     net.indices(starts[0])
