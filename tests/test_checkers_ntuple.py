@@ -211,3 +211,31 @@ def test_start_from_a_model_file_and_the_alpha_floor(tmp_path):
         make_learner(G, eval="ntuple", depth="1", start_from=mlp_path)
     with pytest.raises(TdplayError):
         make_learner(G, eval="ntuple", depth="1", start_from=str(tmp_path / "missing.npz"))
+
+
+def test_tuples_setting_presets_and_cells(tmp_path):
+    """``tuples=`` picks the pattern net's tuples for a fresh start (a preset or cells); the material start
+    still equals the hand-written evaluation with them; a start_from file keeps its own; eval=mlp refuses it."""
+    from games.checkers.patterns import TUPLE_PRESETS
+    wide = TUPLE_PRESETS["wide"]
+    assert len(wide) == 22 and len({tuple(t) for t in wide}) == 22 and {c for t in wide for c in t} == set(range(32))
+    learner, _ = make_learner(G, eval="ntuple", depth="1", tuples="wide")
+    assert learner.config()["tuples"] == " ".join(",".join(map(str, t)) for t in wide)
+    pe = PatternEval(learner.pattern_network())
+    for s in _positions(2, 5)[::5]:
+        assert math.atanh(pe.value(s)) * 250 == pytest.approx(float(evaluate_material(s.b, s.w, s.k, s.turn)),
+                                                               abs=0.02)
+    cells = "0,1,2,3,4,5,6,7 8,9,10,11,12,13,14,15 16,17,18,19,20,21,22,23 24,25,26,27,28,29,30,31"
+    small, _ = make_learner(G, eval="ntuple", depth="1", tuples=cells, init="zero")
+    assert small.pattern_network().tuples == [list(range(8 * i, 8 * i + 8)) for i in range(4)]
+    assert not small.params.any()
+    path = str(tmp_path / "w.npz")
+    learner.save_model(path)
+    again, _ = make_learner(G, eval="ntuple", depth="1", start_from=path)
+    assert again.pattern_network().tuples == wide
+    with pytest.raises(TdplayError, match="its own tuples"):
+        make_learner(G, eval="ntuple", depth="1", start_from=path, tuples="default")
+    with pytest.raises(TdplayError, match="eval=ntuple"):
+        make_learner(G, depth="1", tuples="wide")
+    with pytest.raises(TdplayError, match="presets"):
+        make_learner(G, eval="ntuple", depth="1", tuples="widest")

@@ -63,7 +63,7 @@ from engine.game import TdplayError
 from engine.learner import EpisodeStats
 from games.checkers.kernels import CAP, gen_moves
 from games.checkers.model import net_from_torch  # noqa: F401  (here for older imports)
-from engine.ntuple import NTupleNetwork, nt_add_batch, nt_value, save_network, tuples_text
+from engine.ntuple import NTupleNetwork, nt_add_batch, nt_value, parse_tuples, save_network, tuples_text
 from games.checkers import patterns
 from games.checkers.patterns import PatternEval, cells_into, unpack_layout
 from games.checkers.search import (BACK_B, BACK_W, CENTRE, MATE, MAXPLY, NET_SCALE, NFEAT, Net, encode_into,
@@ -420,7 +420,7 @@ class CheckersTDLearner:
                  td_leaf: bool = True, random_plies: int = 1, max_abs_score: int = 30, max_plies: int = 300,
                  init: str = "material", init_seed: int = 0, alpha_halflife: float = 10_000.0,
                  eval_depth: int = 2, tt_bits: int = 16, eval: str = "mlp", start_from: str = "",
-                 alpha_min: float = 0.0):
+                 alpha_min: float = 0.0, tuples: str = ""):
         from games.checkers import Checkers
         from games.checkers.openings import load_openings
         if eval not in ALPHA_DEFAULTS:
@@ -445,10 +445,14 @@ class CheckersTDLearner:
                     raise TdplayError(f"checkers learner: with eval=ntuple start_from must be a pattern model "
                                       f"(.npz), got {self.start_from!r}")
                 start = patterns.load_patterns(self.start_from).network
+                if tuples and parse_tuples(tuples, patterns.TUPLE_PRESETS) != start.tuples:
+                    raise TdplayError(f"checkers learner: start_from {self.start_from!r} has its own tuples; "
+                                      f"leave tuples unset or give the same ones")
             elif self.init == "material":
-                start = pattern_material_weights()
+                start = pattern_material_weights(parse_tuples(tuples or "default", patterns.TUPLE_PRESETS))
             elif self.init == "zero":
-                start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, patterns.DEFAULT_TUPLES)
+                start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES,
+                                      parse_tuples(tuples or "default", patterns.TUPLE_PRESETS))
             else:
                 raise TdplayError(f"checkers learner: with eval=ntuple init must be 'material' or 'zero', "
                                   f"got {self.init!r}")
@@ -456,6 +460,8 @@ class CheckersTDLearner:
             self.params, self.sizes = start.weights, patterns.pack_layout(start)
             self.encoder_name, self.model_suffix, self.eval_mode = patterns.ENCODER, ".npz", 2
         else:
+            if tuples:
+                raise TdplayError("checkers learner: tuples are the pattern network's (set eval=ntuple)")
             if self.start_from.endswith(".npz"):
                 raise TdplayError(f"checkers learner: {self.start_from!r} is a pattern model: set eval=ntuple to "
                                   f"start from it (eval=mlp starts from a .pt)")
@@ -622,6 +628,8 @@ def make_learner(game, **settings: str) -> tuple[CheckersTDLearner, dict[str, An
         eval_depth: alpha-beta depth of the learner in the periodic evaluation
         tt_bits: the self-play search's transposition table holds 2**tt_bits entries
         eval: the evaluation learned: mlp (the 134-H-1 tanh net, model.pt) or ntuple (the pattern network, model.npz)
+        tuples: eval=ntuple's tuples of cells for a fresh start: a preset (default: 13 tuples, wide: 22) or
+            cells such as "0,1,2,3,4,5,6,7 8,9,10,11,12,13,14,15" (a start_from file brings its own)
 
     example: tdplay train checkers --games 2000 --set depth=2 --out runs/checkers --eval-every 500
     """

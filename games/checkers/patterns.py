@@ -14,6 +14,9 @@ Tuples (``DEFAULT_TUPLES``, 13 of 8 cells, 5**8 = 390,625 float32 weights each, 
 - six 4 x 2 blocks: rows r .. r + 3 (r = 0, 2, 4) by the left or the right two squares of each row,
   the edge files with their diagonals three rows deep.
 
+``TUPLE_PRESETS["wide"]`` (22 tuples, 34 MB; ``--set tuples=wide``) has the seven row blocks and the
+4 x 2 blocks at every start row 0..4 over the left, middle and right two squares of each row.
+
 Symmetry: none besides the side-to-move view, which is already the colour-and-rotation symmetry of
 the game. The left-right mirror of the board, which one might share weights over, is not a symmetry
 of checkers: it maps the dark squares onto light ones and the double corner onto the single corner,
@@ -66,7 +69,18 @@ def _file_blocks() -> list[list[int]]:
     return out
 
 
+def _strip_blocks() -> list[list[int]]:
+    """4 x 2 blocks at every start row 0..4 and over the left, middle and right pairs of squares."""
+    return [[4 * (r + i) + c for i in range(4) for c in cols] for r in range(5) for cols in ((0, 1), (1, 2), (2, 3))]
+
+
 DEFAULT_TUPLES: list[list[int]] = _row_blocks() + _file_blocks()
+# the named tuple sets ``--set tuples=NAME`` reads (a text "0,1,2 4,5,6" of cells is read too)
+TUPLE_PRESETS: dict[str, list[list[int]]] = {
+    "default": DEFAULT_TUPLES,
+    # 22 tuples, 34 MB: the row blocks and the 4 x 2 blocks at every start row, the centre files too
+    "wide": _row_blocks() + _strip_blocks(),
+}
 
 
 # ---- kernels --------------------------------------------------------------------------------
