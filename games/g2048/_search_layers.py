@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from games.g2048.kernels import P_TWO, move
-from games.g2048.ntuple import nt_leaf_value, nt_leaf_value_staged, nt_value, nt_value_staged
+from games.g2048.ntuple import nt_spawn_mean, nt_spawn_mean_staged, nt_value, nt_value_staged
 
 NEG = -1e300
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
@@ -19,27 +19,14 @@ def _slot(a, level, shift):
     return np.int64(((a ^ np.uint64(level)) * _GOLD) >> shift)
 
 
-@njit(cache=True, inline="always")
-def _dec1(W, L, tbl, b, ck, cl, cv, shift, stats):
-    return nt_leaf_value(W, L, tbl, b)
-
-
 @njit(cache=True)
-def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
         return cv[h]
     stats[EXPANDED] += 1
-    n = 0
-    s = 0.0
-    for i in range(16):
-        sh = np.uint64(4 * i)
-        if ((a >> sh) & _U15) == 0:
-            n += 1
-            s += P_TWO * _dec1(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec1(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
-    v = s / n
+    v = nt_spawn_mean(W, L, tbl, a, buf)
     ck[h] = a
     cl[h] = 1
     cv[h] = v
@@ -47,19 +34,19 @@ def _chance1(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec2(W, L, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -71,8 +58,8 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec2(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _dec2(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -81,19 +68,19 @@ def _chance2(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec3(W, L, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -105,8 +92,8 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec3(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _dec3(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -115,19 +102,19 @@ def _chance3(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec4(W, L, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -139,8 +126,8 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec4(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _dec4(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -149,19 +136,19 @@ def _chance4(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec5(W, L, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
+def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -173,8 +160,8 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _dec5(W, L, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _dec5(W, L, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -183,58 +170,45 @@ def _chance5(W, L, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats):
+def _dec6(W, L, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats):
+def after_value(W, L, tbl, a, k, ck, cl, cv, shift, stats, buf):
     if k <= 0:
         return nt_value(W, L, a)
     if k == 1:
-        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance1(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 2:
-        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance2(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 3:
-        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance3(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 4:
-        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance4(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 5:
-        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
-    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats)
+        return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
+    return _chance5(W, L, tbl, a, ck, cl, cv, shift, stats, buf)
 
 
 # multi-stage nets: the same layers with the stage arguments, each leaf on its stage's table
 
 
-@njit(cache=True, inline="always")
-def _sdec1(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
-    return nt_leaf_value_staged(W, L, SB, SM, tbl, b)
-
-
 @njit(cache=True)
-def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 1, shift)
     if ck[h] == a and cl[h] == 1:
         stats[CACHE_HITS] += 1
         return cv[h]
     stats[EXPANDED] += 1
-    n = 0
-    s = 0.0
-    for i in range(16):
-        sh = np.uint64(4 * i)
-        if ((a >> sh) & _U15) == 0:
-            n += 1
-            s += P_TWO * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec1(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
-    v = s / n
+    v = nt_spawn_mean_staged(W, L, SB, SM, tbl, a, buf)
     ck[h] = a
     cl[h] = 1
     cv[h] = v
@@ -242,19 +216,19 @@ def _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec2(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 2, shift)
     if ck[h] == a and cl[h] == 2:
         stats[CACHE_HITS] += 1
@@ -266,8 +240,8 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _sdec2(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 2
@@ -276,19 +250,19 @@ def _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec3(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 3, shift)
     if ck[h] == a and cl[h] == 3:
         stats[CACHE_HITS] += 1
@@ -300,8 +274,8 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _sdec3(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 3
@@ -310,19 +284,19 @@ def _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec4(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 4, shift)
     if ck[h] == a and cl[h] == 4:
         stats[CACHE_HITS] += 1
@@ -334,8 +308,8 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _sdec4(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 4
@@ -344,19 +318,19 @@ def _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec5(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
+def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf):
     h = _slot(a, 5, shift)
     if ck[h] == a and cl[h] == 5:
         stats[CACHE_HITS] += 1
@@ -368,8 +342,8 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
         sh = np.uint64(4 * i)
         if ((a >> sh) & _U15) == 0:
             n += 1
-            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats)
-            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats)
+            s += P_TWO * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(1) << sh), ck, cl, cv, shift, stats, buf)
+            s += (1.0 - P_TWO) * _sdec5(W, L, SB, SM, tbl, a | (np.uint64(2) << sh), ck, cl, cv, shift, stats, buf)
     v = s / n
     ck[h] = a
     cl[h] = 5
@@ -378,29 +352,29 @@ def _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats):
 
 
 @njit(cache=True)
-def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats):
+def _sdec6(W, L, SB, SM, tbl, b, ck, cl, cv, shift, stats, buf):
     best = NEG
     for d in range(4):
         a, r = move(b, d, tbl)
         if a != b:
-            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+            v = r + _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
             if v > best:
                 best = v
     return 0.0 if best == NEG else best
 
 
 @njit(cache=True)
-def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats):
+def staged_after_value(W, L, SB, SM, tbl, a, k, ck, cl, cv, shift, stats, buf):
     if k <= 0:
         return nt_value_staged(W, L, SB, SM, a)
     if k == 1:
-        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance1(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 2:
-        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance2(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 3:
-        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance3(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 4:
-        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance4(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
     elif k == 5:
-        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
-    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats)
+        return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)
+    return _schance5(W, L, SB, SM, tbl, a, ck, cl, cv, shift, stats, buf)

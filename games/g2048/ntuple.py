@@ -39,7 +39,7 @@ from numba.extending import overload
 
 from engine.game import TdplayError
 from games.g2048._prefetch import prefetch, table
-from games.g2048.kernels import mirror_cols, mirror_rows, move, stage_of, transpose
+from games.g2048.kernels import P_TWO, mirror_cols, mirror_rows, move, stage_of, transpose
 
 if TYPE_CHECKING:
     from engine.ntuple import NTupleNetwork
@@ -271,10 +271,13 @@ def generate_preset_kernels() -> str:
            'td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC;\n'
            'best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root\'s greedy decision and\n'
            'leaf_value<id>(W, SB, SM, tbl, b) a search leaf\'s greedy value (ntuple.nt_best_move_staged and\n'
-           'nt_leaf_value_staged): W is one flat table, or a multi-stage net\'s (tables, size) with SB, SM."""',
+           'nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the\n'
+           'spawns of afterstate c (ntuple.nt_spawn_mean_staged, buf its 8*8*P + 16 int64 scratch): W is one flat\n'
+           'table, or a multi-stage net\'s (tables, size) with SB, SM."""',
            "import numpy as np", "from numba import njit", "",
            "from games.g2048._prefetch import prefetch, table",
-           "from games.g2048.kernels import _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose", ""]
+           "from games.g2048.kernels import P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose",
+           "", "_U15 = np.uint64(15)", ""]
     syms = ["b", "h", "v", "hv", "tb", "th", "tv", "thv"]
     prologue = ["    h = mirror_cols(b)", "    v = mirror_rows(b)", "    hv = mirror_rows(h)",
                 "    tb = transpose(b)", "    th = transpose(h)", "    tv = transpose(v)", "    thv = transpose(hv)"]
@@ -345,6 +348,28 @@ def generate_preset_kernels() -> str:
                 f"            v = np.int64(rr) + value{pid}(table(W, k), a)",
                 "            if v > best:", "                best = v",
                 "    return 0.0 if best == -1e300 else best"]
+        # the mean over a chance node's spawns of their greedy leaf values, software-pipelined: the next
+        # spawn's afterstate indices are written and prefetched before the previous spawn's are summed
+        out += ["", "", '@njit(cache=True, inline="always")', f"def _spawn_leaf{pid}(W, buf, c):",
+                f"    o = c * {4 * F}", f"    ro = {8 * F} + c * 4", "    best = -1e300", "    for d in range(4):",
+                "        r = buf[ro + d]", "        if r >= 0:",
+                f"            v = r + value_at{pid}(table(W, buf[ro + 8 + d]), buf, o + d * {F})",
+                "            if v > best:", "                best = v",
+                "    return 0.0 if best == -1e300 else best"]
+        out += ["", "", "@njit(cache=True)", f"def spawn_mean{pid}(W, SB, SM, tbl, c, buf):",
+                "    n = 0", "    s = 0.0", "    cur = 0", "    pending = False", "    pw = 0.0",
+                "    for i in range(16):", "        sh = np.uint64(4 * i)", "        if ((c >> sh) & _U15) != 0:",
+                "            continue", "        n += 1", "        for e in range(1, 3):",
+                "            b = c | (np.uint64(e) << sh)", f"            o = cur * {4 * F}", f"            ro = {8 * F} + cur * 4"]
+        out += ["        " + ln for ln in moves]
+        out += ["                if a == b:", "                    buf[ro + d] = -1", "                    continue",
+                "                k = SM[stage_of(SB, a)] if SB.shape[0] else 0", "                buf[ro + 8 + d] = k",
+                "                buf[ro + d] = np.int64(rr)", f"                indices{pid}(a, buf, o + d * {F})",
+                "                Wk = table(W, k)",
+                f"                for f in range(o + d * {F}, o + (d + 1) * {F}):", "                    prefetch(Wk, buf[f])",
+                "            if pending:", f"                s += pw * _spawn_leaf{pid}(W, buf, 1 - cur)",
+                "            pw = P_TWO if e == 1 else 1.0 - P_TWO", "            pending = True", "            cur = 1 - cur",
+                f"    s += pw * _spawn_leaf{pid}(W, buf, 1 - cur)", "    return s / n"]
         out += ["", "", "@njit(cache=True, nogil=True)",
                 f"def td0_{pid}(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):"]
         out += ["    " + ln if ln else "" for ln in _TD0_TEMPLATE.format(pid=pid, F=F).splitlines()]
@@ -612,6 +637,44 @@ def nt_leaf_value_staged(W, L, SB, SM, tbl, b):
     if pid == 4:
         return _pk.leaf_value4(W, SB, SM, tbl, b)
     return _leaf_value_generic(W, L, SB, SM, tbl, b)
+
+
+@njit(cache=True)
+def _spawn_mean_generic(W, L, SB, SM, tbl, c):
+    n = 0
+    s = 0.0
+    for i in range(16):
+        sh = np.uint64(4 * i)
+        if ((c >> sh) & np.uint64(15)) == 0:
+            n += 1
+            s += P_TWO * nt_leaf_value_staged(W, L, SB, SM, tbl, c | (np.uint64(1) << sh))
+            s += (1.0 - P_TWO) * nt_leaf_value_staged(W, L, SB, SM, tbl, c | (np.uint64(2) << sh))
+    return s / n
+
+
+@njit(cache=True, inline="always")
+def nt_spawn_mean_staged(W, L, SB, SM, tbl, c, buf):
+    """The expectimax's last chance node: the mean over the spawns of afterstate ``c`` (each empty cell,
+    a 2 with probability P_TWO, else a 4) of their greedy leaf values (``nt_leaf_value_staged``), summed
+    in that order. A preset runs ``_preset_kernels.spawn_mean<id>``, which writes and prefetches the next
+    spawn's afterstate indices before it sums the previous one's (``buf``: 64 P + 16 int64 scratch): the
+    same values to the last bit, a 2-ply search about 1.3x faster than valuing the leaves one by one."""
+    pid = preset_id(L)
+    if pid == 1:
+        return _pk.spawn_mean1(W, SB, SM, tbl, c, buf)
+    if pid == 2:
+        return _pk.spawn_mean2(W, SB, SM, tbl, c, buf)
+    if pid == 3:
+        return _pk.spawn_mean3(W, SB, SM, tbl, c, buf)
+    if pid == 4:
+        return _pk.spawn_mean4(W, SB, SM, tbl, c, buf)
+    return _spawn_mean_generic(W, L, SB, SM, tbl, c)
+
+
+@njit(cache=True, inline="always")
+def nt_spawn_mean(W, L, tbl, c, buf):
+    """``nt_spawn_mean_staged`` on a one-stage net."""
+    return nt_spawn_mean_staged(W, L, _ONE_STAGE, _ONE_TABLE, tbl, c, buf)
 
 
 @njit(cache=True, inline="always")

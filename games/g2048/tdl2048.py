@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import struct
+import sys
 from typing import BinaryIO
 
 import numpy as np
@@ -46,66 +47,81 @@ def _read_exact(f: BinaryIO, n: int, path: str) -> bytes:
     return data
 
 
-def read_tables(path: str) -> list[tuple[str, np.ndarray]]:
-    """Every ``(name, float32 values)`` table of a TDL2048 ``.w`` file, in file order."""
+def _scan_tables(f: BinaryIO, path: str) -> list[tuple[str, int, int, int]]:
+    """``(name, bytes per value, count, file offset of the values)`` of each table's first block (its
+    weights; later blocks are TC's accumulators), in file order, read from the headers alone: the
+    values are skipped here and read once, straight into the net, by ``load_net``."""
+    size = os.fstat(f.fileno()).st_size
+    code, count = struct.unpack("<BI", _read_exact(f, 5, path))
+    if code != 0:
+        raise TdplayError(f"{path!r} is not a TDL2048 weight file (file code {code})")
+    tables = []
+    for _ in range(count):
+        (table_code,) = struct.unpack("<B", _read_exact(f, 1, path))
+        if table_code != 4:
+            raise TdplayError(f"{path!r}: TDL2048 table format {table_code} is not supported (only 4)")
+        raw = _read_exact(f, 8, path)
+        sign, width, marker = struct.unpack("<IHH", raw)
+        first = None
+        while True:
+            (value_bytes,) = struct.unpack("<H", _read_exact(f, 2, path))
+            if value_bytes == 0:
+                break
+            if value_bytes not in _VALUE_TYPES:
+                raise TdplayError(f"{path!r}: {value_bytes}-byte weights are not supported")
+            (n,) = struct.unpack("<Q", _read_exact(f, 8, path))
+            at = f.tell()
+            if at + n * value_bytes > size:
+                raise TdplayError(f"{path!r}: TDL2048 weight file is truncated")
+            if first is None:
+                first = (value_bytes, n, at)
+            f.seek(at + n * value_bytes)
+        if first is None:
+            raise TdplayError(f"{path!r}: a weight table holds no values")
+        if marker == 0:            # the name was written as a hex number with its digit count
+            digits = width or max(1, (int(first[1]).bit_length() - 1) >> 2)
+            name = format(sign, f"0{digits}x")
+        else:
+            name = raw.decode("ascii", "replace").split(" ")[0]
+        tables.append((name, *first))
+    return tables
+
+
+def load_net(path: str) -> NTupleNet:
+    """The n-tuple network a TDL2048 ``.w`` file holds (its tables named by their cells). float32 tables
+    are read straight into the net's weights (one pass over the file, no intermediate copies: a 268 MB
+    4x6patt file costs about what reading it costs)."""
     path = os.fspath(path)
     try:
         f = open(path, "rb")
     except OSError as e:
         raise TdplayError(f"cannot read {path!r}: {e.strerror}") from None
     with f:
-        code, count = struct.unpack("<BI", _read_exact(f, 5, path))
-        if code != 0:
-            raise TdplayError(f"{path!r} is not a TDL2048 weight file (file code {code})")
-        tables = []
-        for _ in range(count):
-            (table_code,) = struct.unpack("<B", _read_exact(f, 1, path))
-            if table_code != 4:
-                raise TdplayError(f"{path!r}: TDL2048 table format {table_code} is not supported (only 4)")
-            raw = _read_exact(f, 8, path)
-            sign, width, marker = struct.unpack("<IHH", raw)
-            blocks = []
-            while True:
-                (value_bytes,) = struct.unpack("<H", _read_exact(f, 2, path))
-                if value_bytes == 0:
-                    break
-                if value_bytes not in _VALUE_TYPES:
-                    raise TdplayError(f"{path!r}: {value_bytes}-byte weights are not supported")
-                (n,) = struct.unpack("<Q", _read_exact(f, 8, path))
-                dtype = np.dtype(_VALUE_TYPES[value_bytes]).newbyteorder("<")
-                blocks.append(np.frombuffer(_read_exact(f, n * value_bytes, path), dtype=dtype))
-            if not blocks:
-                raise TdplayError(f"{path!r}: a weight table holds no values")
-            values = blocks[0]
-            if marker == 0:            # the name was written as a hex number with its digit count
-                digits = width or max(1, (int(values.size).bit_length() - 1) >> 2)
-                name = format(sign, f"0{digits}x")
+        tables = _scan_tables(f, path)
+        patterns = []
+        for name, _, n, _ in tables:
+            try:
+                cells = tuple(int(ch, 16) for ch in name)
+            except ValueError:
+                raise TdplayError(f"{path!r}: table {name!r} is not an n-tuple over cells 0..f") from None
+            if n != 16 ** len(cells):
+                raise TdplayError(f"{path!r}: table {name!r} has {n} weights, an n-tuple over "
+                                  f"{len(cells)} cells has {16 ** len(cells)}")
+            patterns.append(cells)
+        if not patterns:
+            raise TdplayError(f"{path!r}: no weight tables")
+        net = NTupleNet(patterns)
+        offsets = net.layout()[4]
+        for i, (_, value_bytes, n, at) in enumerate(tables):
+            f.seek(at)
+            target = net.weights[int(offsets[i]): int(offsets[i]) + n]
+            if value_bytes == 4 and sys.byteorder == "little":
+                if f.readinto(memoryview(target).cast("B")) != 4 * n:
+                    raise TdplayError(f"{path!r}: TDL2048 weight file is truncated")
             else:
-                name = raw.decode("ascii", "replace").split(" ")[0]
-            tables.append((name, values.astype(np.float32)))
-        return tables
-
-
-def load_net(path: str) -> NTupleNet:
-    """The n-tuple network a TDL2048 ``.w`` file holds (its tables named by their cells)."""
-    tables = read_tables(path)
-    patterns = []
-    for name, values in tables:
-        try:
-            cells = tuple(int(ch, 16) for ch in name)
-        except ValueError:
-            raise TdplayError(f"{path!r}: table {name!r} is not an n-tuple over cells 0..f") from None
-        if values.size != 16 ** len(cells):
-            raise TdplayError(f"{path!r}: table {name!r} has {values.size} weights, an n-tuple over "
-                              f"{len(cells)} cells has {16 ** len(cells)}")
-        patterns.append(cells)
-    if not patterns:
-        raise TdplayError(f"{path!r}: no weight tables")
-    net = NTupleNet(patterns)
-    offsets = net.layout()[4]
-    for i, (_, values) in enumerate(tables):
-        net.weights[int(offsets[i]): int(offsets[i]) + values.size] = values
-    if not np.all(np.isfinite(net.weights)):
+                dtype = np.dtype(_VALUE_TYPES[value_bytes]).newbyteorder("<")
+                target[:] = np.frombuffer(_read_exact(f, n * value_bytes, path), dtype=dtype)
+    if not np.isfinite(net.weights.sum(dtype=np.float64)) and not np.all(np.isfinite(net.weights)):
         raise TdplayError(f"{path!r}: weights contain NaN or infinity")
     return net
 
