@@ -169,6 +169,15 @@ class SelfPlayTrainer:
         for path in (self.metrics_path, self.eval_path):
             _truncate_csv(path, self.games_played)
 
+    def _save_between_chunks(self, in_chunk: bool, hold: Any) -> bool:
+        """Save the games played since the last checkpoint when the learner's state is the one
+        ``games_played`` describes (outside a chunk), held against a further interrupt; True if it saved."""
+        if in_chunk or self.checkpoint_games == self.games_played:
+            return False
+        hold.holding = True
+        self.save()
+        return True
+
     def _schedule(self) -> dict[str, Any]:
         """What fixes the run's chunks, and so its seeds: the seed, chunk and any cutting periods."""
         cuts = chunk_cuts(self.cfg)
@@ -293,23 +302,19 @@ class SelfPlayTrainer:
                 # outside a chunk the learner's state is the one games_played describes: save it (held
                 # against a further interrupt); inside one (a second interrupt) the chunk is dropped
                 # and the checkpoint on disk stays the last one saved
-                if not in_chunk and self.checkpoint_games != self.games_played:
-                    hold.holding = True
-                    self.save()
+                self._save_between_chunks(in_chunk, hold)
                 interrupted = True
                 raise
             except Exception:
                 # an error between chunks (an evaluation, a log write, the progress bar): the learner's
                 # state is still the one games_played describes, so the games since the last checkpoint
                 # are kept; an error inside a chunk may have left the weights half-updated: not saved
-                if not in_chunk and self.checkpoint_games != self.games_played:
-                    hold.holding = True
-                    try:
-                        self.save()
+                try:
+                    if self._save_between_chunks(in_chunk, hold):
                         print(f"tdplay: saved a checkpoint at {self.games_played:,} games before stopping on "
                               "the error below", file=sys.stderr)
-                    except Exception:  # noqa: BLE001 - the original error is the one to report
-                        pass
+                except Exception:  # noqa: BLE001 - the original error is the one to report
+                    pass
                 raise
             finally:
                 close = getattr(self.learner, "close", None)     # a learner's worker processes, if any

@@ -53,8 +53,7 @@ class NTupleAgent:
         if self.time_s > 0:
             raise TdplayError("a timed ntuple agent plays move by move; give it no time= to play batches")
         if not self._compiled:
-            self.search.play(1 if self.ply <= 3 else 0, 12345)   # deeper: compile only (a game takes minutes)
-            self.search.reset()
+            self.search.play(0, 12345)      # load (or compile) the kernel outside the timing; no game played
             self._compiled = True
         t = time.process_time()
         scores, moves, maxexp = self.search.play(n, seed)

@@ -332,6 +332,8 @@ class NTupleExpectimax:
         self.net, self.limits, self.ply = net, limits, int(ply)
         self.limit = depth_limits(limit, self.ply)
         self.downgrade = int(downgrade)
+        if self.limit.max() <= 1 and limits.time is None:
+            cache_bits = 8          # a greedy search never reaches a chance node: no cache to fill
         self.shift = np.uint64(64 - cache_bits)
         n = 1 << cache_bits
         self.ck = np.zeros(n, np.uint64)
