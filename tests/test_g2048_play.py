@@ -261,3 +261,28 @@ def test_move_times_samples_two_games_and_times_each_search(tmp_path):
     cmd = game_commands("2048")["bench"]
     assert cmd(["--move-times", "--ply", "2"]) == 2                 # no --scores
     assert cmd(["--scores", p, "--move-times", "--ply", "2", "--limit", "x"]) == 2
+
+
+def test_scores_file_of_the_fixed_cache_size_resumes(tmp_path):
+    """Score runs wrote ``cache_bits=22`` into their spec when the cache was fixed at 2^22 entries; the
+    cache's size never changes a game, so such a file continues with the games it holds."""
+    model = _tiny_model(tmp_path)
+    out_file = tmp_path / "scores.jsonl"
+    run_scores(str(model), 4, 2, seed=3, out=str(out_file), chunk=2, stdout=io.StringIO(), services=services())
+    rows = [json.loads(x) for x in out_file.read_text().splitlines()]
+    assert "cache_bits" not in rows[0]["agents"][0]
+    old = str(out_file) + ".old"
+    with open(old, "w") as fh:           # the same file as the earlier code wrote it
+        for row in rows:
+            if row["type"] == "header":
+                row["agents"] = [row["agents"][0] + ",cache_bits=22"]
+            else:
+                row["seats"] = [s + ",cache_bits=22" for s in row["seats"]]
+            fh.write(json.dumps(row) + "\n")
+    buf = io.StringIO()
+    run_scores(str(model), 6, 2, seed=3, out=old, chunk=2, stdout=buf, services=services())
+    assert "resuming" in buf.getvalue() and "4 games already played" in buf.getvalue()
+    fresh = io.StringIO()
+    run_scores(str(model), 6, 2, seed=3, out=str(out_file), chunk=2, stdout=fresh, services=services())
+    assert [json.loads(x)["returns"] for x in open(old).read().splitlines()[1:]] == \
+        [json.loads(x)["returns"] for x in out_file.read_text().splitlines()[1:]]

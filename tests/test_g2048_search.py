@@ -286,3 +286,20 @@ def test_greedy_game_loop_plays_the_games_of_the_general_loop(trained):
         for x, y in zip(greedy, general):
             np.testing.assert_array_equal(x, y)
         assert greedy[1].sum() > 12 * 50                       # real games were played
+
+
+def test_the_cache_is_sized_by_the_depth_and_its_size_changes_no_game(trained):
+    """The chance-node cache holds one move's tree (``cache_bits_for``); its size changes the speed only:
+    the same games at 2 and 3 plies with 2^8, the depth's default and 2^22 entries."""
+    from games.g2048.search import cache_bits_for
+    L, _ = trained
+    assert [cache_bits_for(p) for p in range(1, 7)] == [8, 12, 12, 14, 16, 16]
+    assert NTupleExpectimax(L.net, Limits(depth=3)).ck.size == 1 << 12
+    assert NTupleExpectimax(L.net, Limits(depth=1, time=0.1)).ck.size == 1 << 16
+    for ply in (2, 3):
+        runs = [NTupleExpectimax(L.net, Limits(depth=ply), cache_bits=bits).play(2, 5) for bits in (8, 0, 22)]
+        for other in runs[1:]:
+            for a, b in zip(runs[0], other):
+                np.testing.assert_array_equal(a, b)
+    with pytest.raises(TdplayError, match="0: sized by the depth"):
+        NTupleExpectimax(L.net, Limits(depth=2), cache_bits=4)

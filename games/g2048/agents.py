@@ -1,6 +1,6 @@
 """2048 agents: ``ntuple:model=PATH,ply=1..6[,limit=555544443][,downgrade=32768][,time=S]`` and ``heuristic``.
 
-- ``make_ntuple_agent(game, model, ply="1", cache_bits="20")`` loads a model written by
+- ``make_ntuple_agent(game, model, ply="1", cache_bits="0")`` loads a model written by
   ``NTupleLearner.save_model`` and plays by expectimax (see ``games.g2048.search`` for "ply").
 - ``make_heuristic_agent(game, empty="10", corner="5", mono="1")`` is a one-ply heuristic without a
   model: it picks the move maximising ``reward + empty * (empty cells) + corner * (max tile is in a
@@ -37,7 +37,7 @@ def _state(state: Any) -> G2048State:
 class NTupleAgent:
     """Expectimax over an n-tuple net (ply 1 = greedy over afterstates)."""
 
-    def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 20, name: str | None = None,
+    def __init__(self, net: NTupleNet, ply: int = 1, cache_bits: int = 0, name: str | None = None,
                  limit: str | None = None, downgrade: int = 0, time_s: float = 0.0):
         self.search = NTupleExpectimax(net, Limits(depth=ply, time=float(time_s) or None), cache_bits=cache_bits,
                                        limit=limit, downgrade=downgrade)
@@ -115,11 +115,12 @@ class HeuristicAgent:
 
 
 @typed_params("agent ntuple")
-def make_ntuple_agent(game: Any, model: str | None = None, ply: int = 1, cache_bits: int = 20, limit: str = "",
+def make_ntuple_agent(game: Any, model: str | None = None, ply: int = 1, cache_bits: int = 0, limit: str = "",
                       downgrade: int = 0, time: float = 0.0) -> NTupleAgent:
     """``ply`` up to MAX_PLY (with ``time`` the deepest ply tried); ``limit`` the depth per number of
     empty cells (``555544443``); ``downgrade`` the tile sum from which tiles are downgraded (32768);
-    ``time`` seconds per move by iterative deepening (0: fixed depth)."""
+    ``time`` seconds per move by iterative deepening (0: fixed depth); ``cache_bits`` the log2 size of the
+    chance-node cache (0: sized by the depth, ``search.cache_bits_for``)."""
     _check_game(game)
     path = model
     if not path:

@@ -95,7 +95,7 @@ def sample_boards(net, seed: int, every: int) -> list[int]:
     game, rng = G2048(), np.random.default_rng(seed)
     boards: list[int] = []
     for ply in (1, 3):
-        ex = NTupleExpectimax(net, Limits(depth=ply), cache_bits=20)
+        ex = NTupleExpectimax(net, Limits(depth=ply))
         s, seen = game.new_initial_state(rng), []
         while (d := ex.best_move(s.board)) >= 0:
             seen.append(s.board)
@@ -105,7 +105,7 @@ def sample_boards(net, seed: int, every: int) -> list[int]:
 
 
 def move_times(model: str, ply: int, limit: str | None, downgrade: int, seed: int, every: int = 100,
-               cache_bits: int = 20, out=None) -> dict[str, float]:
+               cache_bits: int = 0, out=None) -> dict[str, float]:
     """``tdplay bench 2048 --scores MODEL --move-times --ply P``: the wall time of one search at ``ply``
     (with ``limit``/``downgrade``) on every ``every``-th board of two games, one search after another
     with the cache kept, as an agent's moves are: mean, 99th percentile and slowest, to choose the

@@ -31,11 +31,27 @@ def scores_summary(scores, maxexp, label: str, mean_ci: Callable[..., tuple[floa
             f"   median {np.median(sc):,.0f}\n  reached {rates}")
 
 
-def scores_spec(model: str, ply: int, cache_bits: int = 22, limit: str | None = None, downgrade: int = 0) -> str:
+def scores_spec(model: str, ply: int, cache_bits: int = 0, limit: str | None = None, downgrade: int = 0) -> str:
     """The ``ntuple`` agent spec a score run plays (the model by its absolute path, so that the results
     file names what it measured wherever the command is run from)."""
-    spec = f"ntuple:model={os.path.abspath(model)},ply={ply},cache_bits={cache_bits}"
+    spec = f"ntuple:model={os.path.abspath(model)},ply={ply}" + (f",cache_bits={cache_bits}" if cache_bits else "")
     return spec + (f",limit={limit}" if limit else "") + (f",downgrade={downgrade}" if downgrade else "")
+
+
+def _spec_of_file(out: str, spec: str) -> str:
+    """The spec a results file already plays when it differs from ``spec`` only by a ``cache_bits=`` (the
+    cache's size changes the speed, never a game: files written when it was fixed at 2^22 continue)."""
+    try:
+        with open(out) as fh:
+            header = json.loads(fh.readline())
+        recorded = header.get("agents", [])
+    except (OSError, ValueError, AttributeError):
+        return spec
+    if isinstance(recorded, list) and len(recorded) == 1 and isinstance(recorded[0], str):
+        import re
+        if re.sub(r",cache_bits=\d+", "", recorded[0]) == spec:
+            return recorded[0]
+    return spec
 
 
 def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chunk: int,
@@ -84,7 +100,7 @@ def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chu
 
 
 def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,
-               cache_bits: int = 22, stdout=None, workers: int = 1, limit: str | None = None,
+               cache_bits: int = 0, stdout=None, workers: int = 1, limit: str | None = None,
                downgrade: int = 0, *, services: Services) -> int:
     """``tdplay bench 2048 --scores MODEL --games N --ply P``: a one-player tournament of the ``ntuple``
     agent, N games in batch jobs of ``chunk`` games played inside numba, batch b seeded
@@ -109,6 +125,8 @@ def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None 
     chunk = chunk or {1: 100, 2: 10, 3: 2}.get(ply, 1)
     net, meta = load_model(model)        # refuse a bad file before starting any worker
     spec = scores_spec(model, ply, cache_bits, limit, downgrade)
+    if out and os.path.exists(out) and os.path.getsize(out):
+        spec = _spec_of_file(out, spec)
     from games.g2048.agents import NTupleAgent
     # one worker: this process plays, with the net already read (a large model is not read twice)
     players = {spec: NTupleAgent(net, ply=ply, cache_bits=cache_bits, limit=limit, downgrade=downgrade)} \

@@ -309,31 +309,41 @@ def depth_limits(text: str | None, ply: int) -> np.ndarray:
     return np.array(values + [values[-1]] * (16 - len(values)), np.int64)
 
 
+def cache_bits_for(ply: int) -> int:
+    """The chance-node cache's size (log2 of its entries) for a search ``ply`` deep: big enough for one
+    move's tree, whose transpositions are where its hits come from (moves share few), and small enough
+    to stay in the processor's caches. On the same games (4x6patt, one core), against 2^22 entries:
+    2-ply 1.7x and 3-ply 1.4x the moves per CPU second with 2^12, 4-ply 1.3x with 2^14, the same hit
+    rates (0.1%, 42%, 55%)."""
+    return {1: 8, 2: 12, 3: 12, 4: 14}.get(int(ply), 16)
+
+
 class NTupleExpectimax:
     """Expectimax over an NTupleNet, with the shape of ``engine.search.Search``: built from the net and
     ``Limits(depth=ply, time=seconds)`` (no node limit), ``search(state) -> SearchResult``, ``reset()``.
 
     The fast paths stay: ``best_move(board)`` / ``scores(board)`` on a board code, ``best_move_timed``
-    and the whole-game kernel ``play(n, seed)``. ``cache_bits`` sizes the cache; ``limit`` and
+    and the whole-game kernel ``play(n, seed)``. ``cache_bits`` sizes the cache (0: ``cache_bits_for``
+    the deepest ply); ``limit`` and
     ``downgrade`` as in the module docstring. ``result.nodes`` counts the chance nodes expanded and
     ``result.info["cache_hits"]`` those found in the cache."""
 
-    def __init__(self, net: NTupleNet, limits: Limits = Limits(depth=1), *, cache_bits: int = 20,
+    def __init__(self, net: NTupleNet, limits: Limits = Limits(depth=1), *, cache_bits: int = 0,
                  limit: str | None = None, downgrade: int = 0):
         ply = limits.depth if limits.depth is not None else MAX_PLY
         if not 1 <= int(ply) <= MAX_PLY:
             raise TdplayError(f"2048 expectimax ply must be 1..{MAX_PLY}, got {ply}")
         if limits.nodes is not None:
             raise TdplayError("the 2048 expectimax is limited by depth and time, not by nodes")
-        if not 8 <= cache_bits <= 28:
-            raise TdplayError(f"cache_bits must be in 8..28, got {cache_bits}")
+        if cache_bits != 0 and not 8 <= cache_bits <= 28:
+            raise TdplayError(f"cache_bits must be in 8..28 (0: sized by the depth), got {cache_bits}")
         if downgrade < 0:
             raise TdplayError(f"downgrade must be a tile sum >= 0 (0: off), got {downgrade}")
         self.net, self.limits, self.ply = net, limits, int(ply)
         self.limit = depth_limits(limit, self.ply)
         self.downgrade = int(downgrade)
-        if self.limit.max() <= 1 and limits.time is None:
-            cache_bits = 8          # a greedy search never reaches a chance node: no cache to fill
+        if cache_bits == 0:
+            cache_bits = cache_bits_for(MAX_PLY if limits.time is not None else int(self.limit.max()))
         self.shift = np.uint64(64 - cache_bits)
         n = 1 << cache_bits
         self.ck = np.zeros(n, np.uint64)
