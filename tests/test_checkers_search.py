@@ -309,3 +309,27 @@ def test_game_protocol_and_encoder_hook():
     assert isinstance(G, Game) and G.encoder().name == "checkers32_v1"
     with pytest.raises(TdplayError):
         G.encoder("nope")
+
+
+def test_partial_iterations_change_only_stopped_searches():
+    """``partial``: at a fixed depth (no iteration stopped) the same moves, values and nodes; under node
+    limits that stop an iteration after it finished a root move, the same completed depth and a legal
+    move, and on a sweep of limits the stopped iteration's value is reported at least once (so the
+    option is not a no-op: the last finished iteration's value differs from the deeper one's)."""
+    for fen in POSITIONS:
+        a = CheckersAlphaBeta(None, Limits(depth=7), tt_bits=16, game=G).search(_state(fen))
+        b = CheckersAlphaBeta(None, Limits(depth=7), tt_bits=16, game=G, partial=True).search(_state(fen))
+        assert (a.move, a.value, a.nodes, a.depth) == (b.move, b.value, b.nodes, b.depth), fen
+    deeper = 0
+    for fen in POSITIONS[:3]:
+        s = _state(fen)
+        for nodes in range(1000, 60000, 1997):
+            a = CheckersAlphaBeta(None, Limits(depth=None, nodes=nodes), tt_bits=16, game=G).search(s)
+            b = CheckersAlphaBeta(None, Limits(depth=None, nodes=nodes), tt_bits=16, game=G,
+                                  partial=True).search(s)
+            assert b.move in G.legal_moves(s) and b.depth == a.depth and a.nodes == b.nodes, (fen, nodes)
+            deeper += a.value != b.value
+    assert deeper > 0
+    from engine.registry import load_agent
+    agent = load_agent(G, "alphabeta:time=0.05,partial=true")
+    assert agent.name.endswith(",partial=true") and agent.searcher.partial

@@ -1,4 +1,4 @@
-"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH][,pvs=true][,contempt=C][,lmr=N][,aspiration=A]``.
+"""Checkers agents: ``alphabeta:depth=N|time=S|nodes=N[,eval=material|td:model=PATH|ntuple:model=PATH][,egdb=auto|off|PATH][,pvs=true][,contempt=C][,lmr=N][,aspiration=A][,partial=true]``.
 
 ``pvs=true`` searches by principal-variation search (null windows after each node's first move,
 ``games.checkers.search.search_kernel_egdb``); off by default.
@@ -12,6 +12,10 @@ by one ply, searching them again in full when they beat alpha; 0 (default) is of
 
 ``aspiration=A`` searches each iteration from depth 4 on with the root window (v - A, v + A) around the
 previous iteration's value, again in full when the value falls outside; 0 (default) is off.
+
+``partial=true``: when the time (or node) limit stops an iteration that has finished some root moves,
+the best of those is played (their values are exact at the deeper depth) instead of the last finished
+iteration's move; off by default.
 
 ``eval=material`` (default) is the hand-written evaluation in ``games.checkers.search``.
 ``eval=td:model=PATH`` (or ``eval=td,model=PATH``; a nested spec, read by ``engine.params``) loads the project's one model format, a ``.pt``
@@ -143,12 +147,12 @@ def egdb_source(egdb: str | None) -> tuple[str, int] | None:
 class AlphaBetaAgent:
     def __init__(self, depth=None, time=None, nodes=None, net: Net | PatternEval | None = None, label="material",
                  egdb: str | None = "auto", pvs: bool = False, contempt: int = 0, lmr: int = 0,
-                 aspiration: int = 0):
+                 aspiration: int = 0, partial: bool = False):
         if depth is None and time is None and nodes is None:
             depth = 6
         self.depth, self.time, self.nodes = depth, time, nodes
         self.searcher = CheckersAlphaBeta(net, Limits(depth=depth, nodes=nodes, time=time), pvs=pvs,
-                                          contempt=contempt, lmr=lmr, aspiration=aspiration)
+                                          contempt=contempt, lmr=lmr, aspiration=aspiration, partial=partial)
         self.egdb_source = egdb_source(egdb)
         parts = [f"depth={depth}" if depth else "", f"time={time}" if time else "", f"nodes={nodes}" if nodes else ""]
         self.name = "alphabeta:" + ",".join(p for p in parts if p) + ("" if label == "material" else f",eval={label}")
@@ -162,6 +166,8 @@ class AlphaBetaAgent:
             self.name += f",lmr={lmr}"
         if aspiration:
             self.name += f",aspiration={aspiration}"
+        if partial:
+            self.name += ",partial=true"
         self.last = None
         self.stats = MoveStats()
 
@@ -207,7 +213,8 @@ def _ntuple_eval(model: str | None = None) -> str | None:
 @typed_params("agent alphabeta")
 def make_alphabeta_agent(game, depth: int | None = None, time: float | None = None, nodes: int | None = None,
                          eval: Spec | None = None, model: str | None = None, egdb: str = "auto",
-                         pvs: bool = False, contempt: int = 0, lmr: int = 0, aspiration: int = 0):
+                         pvs: bool = False, contempt: int = 0, lmr: int = 0, aspiration: int = 0,
+                         partial: bool = False):
     d, t, n = depth, time, nodes
     ev = eval or Spec("material", {}, "material")
     model_path = model
@@ -238,7 +245,7 @@ def make_alphabeta_agent(game, depth: int | None = None, time: float | None = No
         raise TdplayError(f"agent alphabeta: unknown eval {str(ev)!r}; use material, td:model=PATH "
                           f"or ntuple:model=PATH")
     return AlphaBetaAgent(depth=d, time=t, nodes=n, net=net, label=str(ev), egdb=egdb, pvs=pvs,
-                          contempt=contempt, lmr=lmr, aspiration=aspiration)
+                          contempt=contempt, lmr=lmr, aspiration=aspiration, partial=partial)
 
 
 def expand_ladder(spec: str = "alphabeta:depth=2/4/6/8") -> list[str]:

@@ -216,7 +216,7 @@ def search_kernel(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes
     return search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                               eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                               history, pv_out, 0, None, np.full((1, 1, 1, 1), -1, np.int64),
-                              np.zeros((1, 1), np.int64), False, 0, 0, 0)   # options given: one signature
+                              np.zeros((1, 1), np.int64), False, 0, 0, 0, False)   # options given: one signature
 
 
 @njit(cache=True)
@@ -235,7 +235,7 @@ def _egdb_score(c, ply):
 def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_nodes, time_limit,
                        eval_mode, params, sizes, tt_key, tt_val, tt_depth, tt_flag, tt_move, killers,
                        history, pv_out, egdb_n, egdb_code, egdb_sig, binom, pvs=False, contempt=0,
-                       lmr=0, aspiration=0):
+                       lmr=0, aspiration=0, partial=False):
     """Iterative-deepening alpha-beta; returns (root move index, value, nodes, depth completed,
     pv length). The root move index is in ``gen_moves(..., unique=True)`` order; ``pv_out`` gets
     the pv's afterstates as rows (b, w, k).
@@ -265,7 +265,11 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
 
     ``aspiration``: from depth 4 on, each iteration searches the root with the window (v - a, v + a)
     around the previous iteration's value v, and searches the same depth again with the full window
-    when the value falls outside it; 0 is the full window throughout."""
+    when the value falls outside it; 0 is the full window throughout.
+
+    ``partial``: when the time or node limit stops an iteration after it has finished one or more root
+    moves, the best of those (their values are exact at the deeper depth, inside the root's window) is
+    played instead of the last finished iteration's move; False plays the last finished iteration's."""
     quiet_limit = 80 if rules_wcdf else 40
     tt_mask = tt_key.shape[0] - 1
     H = root_hist.shape[0]
@@ -341,6 +345,7 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
     window_hi = INF
     while depth <= max_depth:
         # ---- one iteration --------------------------------------------------------------
+        root_done = 0                  # root moves this iteration has finished (for ``partial``)
         ply = 0
         PB[0] = b
         PW[0] = w
@@ -579,6 +584,8 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                 MI[ply] = i
                 mode = 1
                 continue
+            if ply == 0:
+                root_done += 1
             if v > BEST[ply]:
                 BEST[ply] = v
                 BIDX[ply] = i
@@ -607,6 +614,14 @@ def search_kernel_egdb(b, w, k, t, quiet, root_hist, rules_wcdf, max_depth, max_
                             history[ct, mk] += dd * dd
             mode = 1
         if aborted:
+            if partial and root_done > 0 and window_lo < BEST[0] < window_hi:
+                best_val = BEST[0]           # the deeper iteration's best among the root moves it finished
+                best_idx = MO[0, BIDX[0]]
+                pv_len = PVL[0]
+                for j in range(pv_len):
+                    pv_out[j, 0] = PVB[0, j]
+                    pv_out[j, 1] = PVW[0, j]
+                    pv_out[j, 2] = PVK[0, j]
             break
         if BEST[0] <= window_lo or BEST[0] >= window_hi:
             # the value fell outside the aspiration window: the same depth again, with the full window
@@ -694,18 +709,20 @@ class CheckersAlphaBeta:
 
     ``pvs``: principal-variation search; ``contempt``: the value of a draw to the side searching is
     ``-contempt``; ``lmr``: late-move reductions after that many moves; ``aspiration``: the half-width
-    of the root's aspiration window (``search_kernel_egdb``). A search with contempt keeps its table for one side: its
+    of the root's aspiration window; ``partial``: a stopped iteration's best finished root move is played
+    (``search_kernel_egdb``). A search with contempt keeps its table for one side: its
     draw scores are the searching side's."""
 
     def __init__(self, net: Net | None = None, limits: Limits = Limits(depth=6), *, tt_bits: int = 20,
                  game=None, egdb=None, pvs: bool = False, contempt: int = 0, lmr: int = 0,
-                 aspiration: int = 0):
+                 aspiration: int = 0, partial: bool = False):
         if game is None:
             from games.checkers.game import Checkers
             game = Checkers()
         self.net, self.limits, self.tt_bits, self.game = net, limits, tt_bits, game
         self.egdb = egdb
         self.pvs, self.contempt, self.lmr, self.aspiration = bool(pvs), int(contempt), int(lmr), int(aspiration)
+        self.partial = bool(partial)
         self._no_db = (None, np.full((1, 1, 1, 1), -1, np.int64), np.zeros((1, 1), np.int64))
         self.reset()
 
@@ -749,7 +766,7 @@ class CheckersAlphaBeta:
                 s.b, s.w, s.k, s.turn, s.quiet, hist, game.rules == "wcdf", max_depth,
                 int(nodes or 0), float(time_limit or 0.0), mode, params, sizes, self.tt_key, self.tt_val,
                 self.tt_depth, self.tt_flag, self.tt_move, self.killers, self.history, pv,
-                db_n, code, sig, binom, self.pvs, self.contempt, self.lmr, self.aspiration)
+                db_n, code, sig, binom, self.pvs, self.contempt, self.lmr, self.aspiration, self.partial)
         except SystemError as e:
             # Ctrl-C (or a kill turned into KeyboardInterrupt) inside the kernel's clock, which runs in
             # objmode, comes out as a SystemError caused by the interrupt: give the interrupt back
