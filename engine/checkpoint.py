@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from engine.files import atomic_write
 from engine.value import ModelFileError, safe_torch_load
 
 CHECKPOINT_FORMAT = "tdplay-checkpoint"
@@ -141,16 +142,12 @@ def save_checkpoint(path: str, *, game: str, encoder: str, games_played: int, ch
         "learner": learner_state, "extra": json.dumps(extra or {}),
     }
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    tmp = f"{path}.tmp{os.getpid()}"
-    with open(tmp, "wb") as f:
+    with atomic_write(path, durable=True) as f:
         if _plain(learner_state):
             _write_numpy(f, payload)
         else:
             import torch
             torch.save({**payload, "learner": _pack(learner_state)}, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def load_checkpoint(path: str, *, game: str | None = None, encoder: str | None = None) -> dict[str, Any]:

@@ -26,6 +26,8 @@ import sys
 import time
 from typing import IO, Iterable
 
+from engine.files import atomic_write
+
 # the sources whose kernels are cached (scripts and tests hold none)
 SOURCES = ("engine", "games", "training", "eval")
 # the repository (or site-packages) folder holding the packages; as numba sees module paths
@@ -242,10 +244,8 @@ def _read(path: str) -> dict:
 def _write(path: str, data: dict) -> None:
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
-        tmp = f"{path}.tmp{os.getpid()}"
-        with open(tmp, "w") as f:
+        with atomic_write(path, "w") as f:
             json.dump(data, f, indent=1, sort_keys=True)
-        os.replace(tmp, path)
     except OSError:
         pass
 

@@ -35,6 +35,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numba import njit
 
+from engine.files import atomic_write
 from engine.game import TERMINAL, TdplayError
 
 FORMAT = "tdplay-ntuple-net"
@@ -275,11 +276,8 @@ def save_network(path: str, net: NTupleNetwork, *, game: str, encoder: str,
     meta = {"format": FORMAT, "version": VERSION, "game": game, "encoder": encoder, **net.describe(),
             "config": config or {}, **(extra or {})}
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
-    path = os.fspath(path)
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as f:   # a file object keeps numpy from appending ".npz"
+    with atomic_write(path) as f:   # a file object keeps numpy from appending ".npz"
         np.savez(f, weights=net.weights, meta=blob)
-    os.replace(tmp, path)
 
 
 def load_network(path: str, *, game: str | None = None,

@@ -15,6 +15,7 @@ from typing import Any, Sequence
 import numpy as np
 from numba import njit
 
+from engine.files import atomic_write
 from engine.game import TdplayError
 
 ACTIVATIONS = {"sigmoid": 0, "tanh": 1, "relu": 2, "linear": 3}
@@ -159,9 +160,8 @@ def save_model(path: str, net, *, game: str, encoder: str, meta: dict[str, Any] 
         "state_dict": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
     }
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    tmp = f"{path}.tmp{os.getpid()}"
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with atomic_write(path) as f:
+        torch.save(payload, f)
 
 
 def load_model(path: str, *, game: str | None = None, encoder: str | None = None):

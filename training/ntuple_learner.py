@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from engine.files import atomic_write
 from engine.game import TERMINAL, TdplayError
 from engine.learner import EpisodeStats
 from engine.ntuple import NTupleAgent, NTupleBoard, nt_indices_at, save_network, tuples_text
@@ -202,10 +203,8 @@ def selfplay_entry(expand: Any) -> Any:
             stem = f"{module.__name__.replace('.', '_')}__{name}_{digest.hexdigest()[:12]}"
             path = os.path.join(folder, stem + ".py")
             if not os.path.exists(path):
-                tmp = f"{path}.{os.getpid()}.tmp"
-                with open(tmp, "w") as f:
+                with atomic_write(path, "w") as f:
                     f.write(_ENTRY_SOURCE.format(module=module.__name__, name=name, digest=digest.hexdigest()))
-                os.replace(tmp, path)
             spec = importlib.util.spec_from_file_location(f"_tdplay_ntuple_entry_{stem}", path)
             generated = importlib.util.module_from_spec(spec)
             sys.modules[spec.name] = generated     # numba's cached code finds its module by name

@@ -101,6 +101,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from engine.files import atomic_write
 from games.checkers import kernels as bb
 
 VERSION = 1
@@ -536,10 +537,9 @@ def _unpack(p: np.ndarray, n: int) -> np.ndarray:
 
 def _save_slice(folder: str, sig, val: np.ndarray, dist: np.ndarray) -> int:
     path = os.path.join(folder, slice_name(sig))
-    tmp = path[:-4] + ".tmp.npz"
     d = dist.astype(np.uint8) if int(dist.max(initial=0)) <= 255 else dist
-    np.savez_compressed(tmp, version=np.int64(VERSION), sig=np.array(sig, np.int64), wld=_pack(val), dist=d)
-    os.replace(tmp, path)
+    with atomic_write(path) as f:
+        np.savez_compressed(f, version=np.int64(VERSION), sig=np.array(sig, np.int64), wld=_pack(val), dist=d)
     return os.path.getsize(path)
 
 

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from engine.files import atomic_write
 from engine.game import TdplayError
 from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
 from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
@@ -80,9 +81,7 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         if scale != 1.0:                 # files whose weights fit float16 keep the old layout
             meta["scale"] = scale
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
-    path = os.fspath(path)
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as f:  # a file object keeps numpy from appending ".npz" to the name
+    with atomic_write(path) as f:  # a file object keeps numpy from appending ".npz" to the name
         if dtype == "packed":
             np.savez_compressed(f, **_pack(weights.reshape(-1, net.size), fill, float(step)), meta=blob)
         elif dtype == "sparse16":
@@ -94,7 +93,6 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
             np.savez(f, weights=(weights / np.float32(scale)).astype(np.float16), meta=blob)
         else:
             np.savez(f, weights=weights.astype(dtype, copy=False), meta=blob)
-    os.replace(tmp, path)
 
 
 def _pack(tables: np.ndarray, fill: float, step: float) -> dict[str, np.ndarray]:

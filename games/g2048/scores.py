@@ -14,6 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from engine.commands import Services
+from engine.files import atomic_write
 from engine.game import TdplayError
 from engine.inputs import out_file
 
@@ -82,7 +83,7 @@ def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chu
             rows.append(json.loads(ln))
         except json.JSONDecodeError:
             break                                  # a torn last line: that chunk is played again
-    with open(out + ".tmp", "w") as fh:
+    with atomic_write(out, "w") as fh:
         fh.write(json.dumps(header) + "\n")
         played = 0
         for c, row in enumerate(rows):
@@ -96,7 +97,6 @@ def _migrate_old_file(out: str, header: dict[str, Any], spec: str, games_per_chu
                    "summaries": {"score": [float(x) for x in sc], "max_tile": [float(1 << e) for e in row["maxexp"]]},
                    "seconds": 0.0, "cpu": 0.0}
             fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
-    os.replace(out + ".tmp", out)
 
 
 def run_scores(model: str, games: int, ply: int, seed: int = 0, out: str | None = None, chunk: int = 0,

@@ -24,6 +24,7 @@ from typing import BinaryIO
 
 import numpy as np
 
+from engine.files import atomic_write
 from engine.game import TdplayError
 from games.g2048.ntuple import NTupleNet
 
@@ -134,8 +135,7 @@ def save_net(net: NTupleNet, path: str) -> None:
         raise TdplayError("a multi-stage net cannot be written as a TDL2048 .w file (TDL2048 stages by the "
                           "tiles' sum, tdplay by the largest tile)")
     offsets = net.layout()[4]
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as f:
+    with atomic_write(path) as f:
         f.write(struct.pack("<BI", 0, len(net.patterns)))
         for i, cells in enumerate(net.patterns):
             name = "".join(format(c, "x") for c in cells)
@@ -145,4 +145,3 @@ def save_net(net: NTupleNet, path: str) -> None:
             f.write(struct.pack("<HQ", 4, size))
             f.write(net.weights[int(offsets[i]): int(offsets[i]) + size].astype("<f4").tobytes())
             f.write(struct.pack("<H", 0))
-    os.replace(tmp, path)
