@@ -652,23 +652,25 @@ def _spawn_mean_generic(W, L, SB, SM, tbl, c):
     return s / n
 
 
-@njit(cache=True, inline="always")
 def nt_spawn_mean_staged(W, L, SB, SM, tbl, c, buf):
     """The expectimax's last chance node: the mean over the spawns of afterstate ``c`` (each empty cell,
     a 2 with probability P_TWO, else a 4) of their greedy leaf values (``nt_leaf_value_staged``), summed
-    in that order. A preset runs ``_preset_kernels.spawn_mean<id>``, which writes and prefetches the next
-    spawn's afterstate indices before it sums the previous one's (``buf``: 64 P + 16 int64 scratch): the
-    same values to the last bit, a 2-ply search about 1.3x faster than valuing the leaves one by one."""
-    pid = preset_id(L)
-    if pid == 1:
-        return _pk.spawn_mean1(W, SB, SM, tbl, c, buf)
-    if pid == 2:
-        return _pk.spawn_mean2(W, SB, SM, tbl, c, buf)
-    if pid == 3:
-        return _pk.spawn_mean3(W, SB, SM, tbl, c, buf)
-    if pid == 4:
-        return _pk.spawn_mean4(W, SB, SM, tbl, c, buf)
-    return _spawn_mean_generic(W, L, SB, SM, tbl, c)
+    in that order. A net compiled as its preset (4x6patt: its layout's marker names it) runs
+    ``_preset_kernels.spawn_mean<id>``, which writes and prefetches the next spawn's afterstate indices
+    before it sums the previous one's (``buf``: 64 P + 16 int64 scratch): the same values to the last bit,
+    a 2-ply search about 1.3x faster than valuing the leaves one by one. The generic compiled path values
+    them one by one (choosing among the preset kernels at run time would compile all four into it, which
+    cost the warm-up minutes). Inside numba kernels only."""
+    raise NotImplementedError("nt_spawn_mean_staged runs only inside numba kernels")
+
+
+@overload(nt_spawn_mean_staged, inline="always")
+def _nt_spawn_mean_staged(W, L, SB, SM, tbl, c, buf):
+    pid = _MARKER_IDS.get(L[5].dtype)
+    kernel = getattr(_pk, f"spawn_mean{pid}", None) if pid else None
+    if kernel is None:
+        return lambda W, L, SB, SM, tbl, c, buf: _spawn_mean_generic(W, L, SB, SM, tbl, c)
+    return lambda W, L, SB, SM, tbl, c, buf: kernel(W, SB, SM, tbl, c, buf)
 
 
 @njit(cache=True, inline="always")
