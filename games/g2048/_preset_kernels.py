@@ -9,7 +9,8 @@ td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loo
 best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root's greedy decision and
 leaf_value<id>(W, SB, SM, tbl, b) a search leaf's greedy value (ntuple.nt_best_move_staged and
 nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the
-spawns of afterstate c (ntuple.nt_spawn_mean_staged, buf its 8*8*P + 16 int64 scratch): W is one flat
+spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,
+buf its 8*8*P + 16 int64 scratch): W is one flat
 table, or a multi-stage net's (tables, size) with SB, SM."""
 import numpy as np
 from numba import njit
@@ -619,67 +620,6 @@ def leaf_value2(W, SB, SM, tbl, b):
     return 0.0 if best == -1e300 else best
 
 
-@njit(cache=True, inline="always")
-def _spawn_leaf2(W, buf, c):
-    o = c * 256
-    ro = 512 + c * 4
-    best = -1e300
-    for d in range(4):
-        r = buf[ro + d]
-        if r >= 0:
-            v = r + value_at2(table(W, buf[ro + 8 + d]), buf, o + d * 64)
-            if v > best:
-                best = v
-    return 0.0 if best == -1e300 else best
-
-
-@njit(cache=True)
-def spawn_mean2(W, SB, SM, tbl, c, buf):
-    n = 0
-    s = 0.0
-    cur = 0
-    pending = False
-    pw = 0.0
-    for i in range(16):
-        sh = np.uint64(4 * i)
-        if ((c >> sh) & _U15) != 0:
-            continue
-        n += 1
-        for e in range(1, 3):
-            b = c | (np.uint64(e) << sh)
-            o = cur * 256
-            ro = 512 + cur * 4
-            t = transpose(b)
-            for d in range(4):
-                if d == 0:
-                    x, rr = _rows(t, tbl, 0)
-                    a = transpose(x)
-                elif d == 1:
-                    a, rr = _rows(b, tbl, 1)
-                elif d == 2:
-                    x, rr = _rows(t, tbl, 1)
-                    a = transpose(x)
-                else:
-                    a, rr = _rows(b, tbl, 0)
-                if a == b:
-                    buf[ro + d] = -1
-                    continue
-                k = SM[stage_of(SB, a)] if SB.shape[0] else 0
-                buf[ro + 8 + d] = k
-                buf[ro + d] = np.int64(rr)
-                indices2(a, buf, o + d * 64)
-                Wk = table(W, k)
-                for f in range(o + d * 64, o + (d + 1) * 64):
-                    prefetch(Wk, buf[f])
-            if pending:
-                s += pw * _spawn_leaf2(W, buf, 1 - cur)
-            pw = P_TWO if e == 1 else 1.0 - P_TWO
-            pending = True
-            cur = 1 - cur
-    s += pw * _spawn_leaf2(W, buf, 1 - cur)
-    return s / n
-
-
 @njit(cache=True, nogil=True)
 def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
@@ -932,67 +872,6 @@ def leaf_value3(W, SB, SM, tbl, b):
             if v > best:
                 best = v
     return 0.0 if best == -1e300 else best
-
-
-@njit(cache=True, inline="always")
-def _spawn_leaf3(W, buf, c):
-    o = c * 128
-    ro = 256 + c * 4
-    best = -1e300
-    for d in range(4):
-        r = buf[ro + d]
-        if r >= 0:
-            v = r + value_at3(table(W, buf[ro + 8 + d]), buf, o + d * 32)
-            if v > best:
-                best = v
-    return 0.0 if best == -1e300 else best
-
-
-@njit(cache=True)
-def spawn_mean3(W, SB, SM, tbl, c, buf):
-    n = 0
-    s = 0.0
-    cur = 0
-    pending = False
-    pw = 0.0
-    for i in range(16):
-        sh = np.uint64(4 * i)
-        if ((c >> sh) & _U15) != 0:
-            continue
-        n += 1
-        for e in range(1, 3):
-            b = c | (np.uint64(e) << sh)
-            o = cur * 128
-            ro = 256 + cur * 4
-            t = transpose(b)
-            for d in range(4):
-                if d == 0:
-                    x, rr = _rows(t, tbl, 0)
-                    a = transpose(x)
-                elif d == 1:
-                    a, rr = _rows(b, tbl, 1)
-                elif d == 2:
-                    x, rr = _rows(t, tbl, 1)
-                    a = transpose(x)
-                else:
-                    a, rr = _rows(b, tbl, 0)
-                if a == b:
-                    buf[ro + d] = -1
-                    continue
-                k = SM[stage_of(SB, a)] if SB.shape[0] else 0
-                buf[ro + 8 + d] = k
-                buf[ro + d] = np.int64(rr)
-                indices3(a, buf, o + d * 32)
-                Wk = table(W, k)
-                for f in range(o + d * 32, o + (d + 1) * 32):
-                    prefetch(Wk, buf[f])
-            if pending:
-                s += pw * _spawn_leaf3(W, buf, 1 - cur)
-            pw = P_TWO if e == 1 else 1.0 - P_TWO
-            pending = True
-            cur = 1 - cur
-    s += pw * _spawn_leaf3(W, buf, 1 - cur)
-    return s / n
 
 
 @njit(cache=True, nogil=True)
@@ -1264,67 +1143,6 @@ def leaf_value4(W, SB, SM, tbl, b):
             if v > best:
                 best = v
     return 0.0 if best == -1e300 else best
-
-
-@njit(cache=True, inline="always")
-def _spawn_leaf4(W, buf, c):
-    o = c * 160
-    ro = 320 + c * 4
-    best = -1e300
-    for d in range(4):
-        r = buf[ro + d]
-        if r >= 0:
-            v = r + value_at4(table(W, buf[ro + 8 + d]), buf, o + d * 40)
-            if v > best:
-                best = v
-    return 0.0 if best == -1e300 else best
-
-
-@njit(cache=True)
-def spawn_mean4(W, SB, SM, tbl, c, buf):
-    n = 0
-    s = 0.0
-    cur = 0
-    pending = False
-    pw = 0.0
-    for i in range(16):
-        sh = np.uint64(4 * i)
-        if ((c >> sh) & _U15) != 0:
-            continue
-        n += 1
-        for e in range(1, 3):
-            b = c | (np.uint64(e) << sh)
-            o = cur * 160
-            ro = 320 + cur * 4
-            t = transpose(b)
-            for d in range(4):
-                if d == 0:
-                    x, rr = _rows(t, tbl, 0)
-                    a = transpose(x)
-                elif d == 1:
-                    a, rr = _rows(b, tbl, 1)
-                elif d == 2:
-                    x, rr = _rows(t, tbl, 1)
-                    a = transpose(x)
-                else:
-                    a, rr = _rows(b, tbl, 0)
-                if a == b:
-                    buf[ro + d] = -1
-                    continue
-                k = SM[stage_of(SB, a)] if SB.shape[0] else 0
-                buf[ro + 8 + d] = k
-                buf[ro + d] = np.int64(rr)
-                indices4(a, buf, o + d * 40)
-                Wk = table(W, k)
-                for f in range(o + d * 40, o + (d + 1) * 40):
-                    prefetch(Wk, buf[f])
-            if pending:
-                s += pw * _spawn_leaf4(W, buf, 1 - cur)
-            pw = P_TWO if e == 1 else 1.0 - P_TWO
-            pending = True
-            cur = 1 - cur
-    s += pw * _spawn_leaf4(W, buf, 1 - cur)
-    return s / n
 
 
 @njit(cache=True, nogil=True)

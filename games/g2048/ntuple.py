@@ -272,7 +272,8 @@ def generate_preset_kernels() -> str:
            'best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root\'s greedy decision and\n'
            'leaf_value<id>(W, SB, SM, tbl, b) a search leaf\'s greedy value (ntuple.nt_best_move_staged and\n'
            'nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the\n'
-           'spawns of afterstate c (ntuple.nt_spawn_mean_staged, buf its 8*8*P + 16 int64 scratch): W is one flat\n'
+           'spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,\n'
+           'buf its 8*8*P + 16 int64 scratch): W is one flat\n'
            'table, or a multi-stage net\'s (tables, size) with SB, SM."""',
            "import numpy as np", "from numba import njit", "",
            "from games.g2048._prefetch import prefetch, table",
@@ -349,20 +350,23 @@ def generate_preset_kernels() -> str:
                 "            if v > best:", "                best = v",
                 "    return 0.0 if best == -1e300 else best"]
         # the mean over a chance node's spawns of their greedy leaf values, software-pipelined: the next
-        # spawn's afterstate indices are written and prefetched before the previous spawn's are summed
-        out += ["", "", '@njit(cache=True, inline="always")', f"def _spawn_leaf{pid}(W, buf, c):",
+        # spawn's afterstate indices are written and prefetched before the previous spawn's are summed;
+        # only for a preset compiled as its own (its layout marker names it: nt_spawn_mean_staged)
+        if pid in _MARKER_DTYPES:
+            out += [
+                "", "", '@njit(cache=True, inline="always")', f"def _spawn_leaf{pid}(W, buf, c):",
                 f"    o = c * {4 * F}", f"    ro = {8 * F} + c * 4", "    best = -1e300", "    for d in range(4):",
                 "        r = buf[ro + d]", "        if r >= 0:",
                 f"            v = r + value_at{pid}(table(W, buf[ro + 8 + d]), buf, o + d * {F})",
                 "            if v > best:", "                best = v",
-                "    return 0.0 if best == -1e300 else best"]
-        out += ["", "", "@njit(cache=True)", f"def spawn_mean{pid}(W, SB, SM, tbl, c, buf):",
+                "    return 0.0 if best == -1e300 else best",
+                "", "", "@njit(cache=True)", f"def spawn_mean{pid}(W, SB, SM, tbl, c, buf):",
                 "    n = 0", "    s = 0.0", "    cur = 0", "    pending = False", "    pw = 0.0",
                 "    for i in range(16):", "        sh = np.uint64(4 * i)", "        if ((c >> sh) & _U15) != 0:",
                 "            continue", "        n += 1", "        for e in range(1, 3):",
-                "            b = c | (np.uint64(e) << sh)", f"            o = cur * {4 * F}", f"            ro = {8 * F} + cur * 4"]
-        out += ["        " + ln for ln in moves]
-        out += ["                if a == b:", "                    buf[ro + d] = -1", "                    continue",
+                "            b = c | (np.uint64(e) << sh)", f"            o = cur * {4 * F}", f"            ro = {8 * F} + cur * 4"] + [
+                "        " + ln for ln in moves] + [
+                "                if a == b:", "                    buf[ro + d] = -1", "                    continue",
                 "                k = SM[stage_of(SB, a)] if SB.shape[0] else 0", "                buf[ro + 8 + d] = k",
                 "                buf[ro + d] = np.int64(rr)", f"                indices{pid}(a, buf, o + d * {F})",
                 "                Wk = table(W, k)",
