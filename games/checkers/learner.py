@@ -440,19 +440,19 @@ class CheckersTDLearner:
         self.alpha_halflife, self.eval_depth, self.tt_bits = float(alpha_halflife), int(eval_depth), int(tt_bits)
         self.start_from, self.alpha_min = str(start_from), float(alpha_min)
         if self.eval == "ntuple":
+            chosen = parse_tuples(tuples or "default", patterns.TUPLE_PRESETS)
             if self.start_from:
                 if not self.start_from.endswith(".npz"):
                     raise TdplayError(f"checkers learner: with eval=ntuple start_from must be a pattern model "
                                       f"(.npz), got {self.start_from!r}")
                 start = patterns.load_patterns(self.start_from).network
-                if tuples and parse_tuples(tuples, patterns.TUPLE_PRESETS) != start.tuples:
+                if tuples and chosen != start.tuples:
                     raise TdplayError(f"checkers learner: start_from {self.start_from!r} has its own tuples; "
                                       f"leave tuples unset or give the same ones")
             elif self.init == "material":
-                start = pattern_material_weights(parse_tuples(tuples or "default", patterns.TUPLE_PRESETS))
+                start = pattern_material_weights(chosen)
             elif self.init == "zero":
-                start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES,
-                                      parse_tuples(tuples or "default", patterns.TUPLE_PRESETS))
+                start = NTupleNetwork(patterns.N_CELLS, patterns.N_VALUES, chosen)
             else:
                 raise TdplayError(f"checkers learner: with eval=ntuple init must be 'material' or 'zero', "
                                   f"got {self.init!r}")
