@@ -6,7 +6,9 @@ Never an arbitrary pickle, in either of the two encodings of the same payload:
 - a learner whose state is numpy arrays and plain data (the n-tuple learners) is written as a zip of
   ``.npy`` arrays plus the payload as JSON (``checkpoint.json``, each array replaced by its name), read
   with ``allow_pickle=False``; torch is never imported for it (importing torch alone took 1.3 s of a
-  15 s 2048 training run);
+  15 s 2048 training run). A large float32 table is stored sparse (``engine.sparse``: ``NAME.mask.npy``
+  and ``NAME.values.npy``, its fill and shape in the JSON) where that is smaller — version 2; version 1
+  files, all arrays whole, still load;
 - a state holding torch tensors (the MLP learners, their optimisers) is written by ``torch.save`` and
   read with ``torch.load(weights_only=True)``; numpy arrays in it are stored as tensors and come back
   as numpy arrays.
@@ -23,10 +25,12 @@ from typing import Any
 import numpy as np
 
 from engine.files import atomic_write
+from engine.sparse import pack_sparse, sparse_pays, unpack_sparse
 from engine.value import ModelFileError, safe_torch_load
 
 CHECKPOINT_FORMAT = "tdplay-checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 
 def _pack(obj: Any) -> Any:
@@ -93,6 +97,10 @@ def _from_json(obj: Any, arrays: Any) -> Any:
     if isinstance(obj, dict):
         if set(obj) == {"__ndarray__"}:
             return arrays[obj["__ndarray__"]]
+        if set(obj) == {"__ndarray__", "fill", "shape"}:          # a table stored sparse
+            name, shape = obj["__ndarray__"], tuple(obj["shape"])
+            return unpack_sparse(arrays[f"{name}.mask"], arrays[f"{name}.values"], float(obj["fill"]),
+                                 int(np.prod(shape))).reshape(shape)
         return {k: _from_json(v, arrays) for k, v in obj.items()}
     if isinstance(obj, list):
         return [_from_json(v, arrays) for v in obj]
@@ -103,11 +111,34 @@ def _write_numpy(f, payload: dict[str, Any]) -> None:
     import zipfile
     arrays: dict[str, np.ndarray] = {}
     header = _to_json(payload, arrays)
+    members: dict[str, np.ndarray] = {}
+    sparse: dict[str, dict[str, Any]] = {}
+    for name, a in arrays.items():
+        if sparse_pays(a):
+            fill, mask, values = pack_sparse(a)
+            if mask.nbytes + values.nbytes < a.nbytes:
+                members[f"{name}.mask"], members[f"{name}.values"] = mask, values
+                sparse[name] = {"fill": fill, "shape": list(a.shape)}
+                continue
+        members[name] = a
+    if sparse:
+        header = _mark_sparse(header, sparse)
     with zipfile.ZipFile(f, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
         z.writestr(_JSON_MEMBER, json.dumps(header))
-        for name, a in arrays.items():
+        for name, a in members.items():
             with z.open(f"{name}.npy", "w", force_zip64=True) as out:
                 np.lib.format.write_array(out, a, allow_pickle=False)
+
+
+def _mark_sparse(obj: Any, sparse: dict[str, dict[str, Any]]) -> Any:
+    """The JSON header with each sparse array's reference given its fill and shape."""
+    if isinstance(obj, dict):
+        if set(obj) == {"__ndarray__"}:
+            return {**obj, **sparse[obj["__ndarray__"]]} if obj["__ndarray__"] in sparse else obj
+        return {k: _mark_sparse(v, sparse) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_mark_sparse(v, sparse) for v in obj]
+    return obj
 
 
 def _read_numpy(path: str) -> Any:
@@ -158,7 +189,7 @@ def load_checkpoint(path: str, *, game: str | None = None, encoder: str | None =
         payload = safe_torch_load(path)
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise ModelFileError(f"{path}: not a tdplay training checkpoint")
-    if payload.get("version") != CHECKPOINT_VERSION:
+    if payload.get("version") not in READABLE_VERSIONS:
         raise ModelFileError(f"{path}: checkpoint version {payload.get('version')} is not supported")
     if game is not None and payload["game"] != game:
         raise ModelFileError(f"{path}: checkpoint is for game {payload['game']!r}, not {game!r}")

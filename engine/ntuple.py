@@ -37,6 +37,7 @@ from numba import njit
 
 from engine.files import atomic_write
 from engine.game import TERMINAL, TdplayError
+from engine.sparse import pack_sparse, unpack_sparse
 
 FORMAT = "tdplay-ntuple-net"
 VERSION = 1
@@ -271,13 +272,16 @@ class NTupleNetwork:
 # ---- model files ----------------------------------------------------------------------------
 def save_network(path: str, net: NTupleNetwork, *, game: str, encoder: str,
                  config: dict[str, Any] | None = None, extra: dict[str, Any] | None = None) -> None:
-    """Write ``net`` as an ``.npz`` archive: ``weights`` (float32) and ``meta`` (UTF-8 JSON as uint8:
-    format, version, game, encoder, the layout of ``describe()``, config); atomic, never pickled."""
+    """Write ``net`` as an ``.npz`` archive: the float32 weights, stored sparse without loss
+    (``engine.sparse``: ``weight_mask`` and ``weight_values``, the untouched weights' value as
+    ``meta["fill"]``; files written before hold ``weights`` whole and still load), and ``meta`` (UTF-8
+    JSON as uint8: format, version, game, encoder, the layout of ``describe()``, config); atomic, never pickled."""
+    fill, mask, values = pack_sparse(net.weights)
     meta = {"format": FORMAT, "version": VERSION, "game": game, "encoder": encoder, **net.describe(),
-            "config": config or {}, **(extra or {})}
+            "config": config or {}, **(extra or {}), "fill": fill}
     blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
     with atomic_write(path) as f:   # a file object keeps numpy from appending ".npz"
-        np.savez(f, weights=net.weights, meta=blob)
+        np.savez(f, weight_mask=mask, weight_values=values, meta=blob)
 
 
 def load_network(path: str, *, game: str | None = None,
@@ -290,7 +294,13 @@ def load_network(path: str, *, game: str | None = None,
     try:
         z = np.load(path, allow_pickle=False)
         meta = json.loads(bytes(z["meta"]).decode("utf-8"))
-        w = z["weights"]
+        if "weight_mask" in z.files:
+            fill, size = (meta.get("fill"), meta.get("size")) if isinstance(meta, dict) else (None, None)
+            if not isinstance(fill, (int, float)) or not np.isfinite(fill) or not isinstance(size, int):
+                raise ValueError("bad fill value or size")
+            w = unpack_sparse(z["weight_mask"], z["weight_values"], float(fill), size)
+        else:
+            w = z["weights"]
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, UnicodeDecodeError) as e:
         raise TdplayError(f"{path!r} is not a readable n-tuple model file ({type(e).__name__})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != VERSION:

@@ -3,7 +3,12 @@
 A model is an ``.npz`` archive (``numpy.savez``; never pickled, always read with
 ``allow_pickle=False``) holding two arrays:
 
-- ``weights``: the flat weight array, float32 or float16 (``dtype="float16"`` halves the file; the
+- with ``dtype="float32"`` (exact; what training writes), the weights stored sparse without loss
+  (``engine.sparse``): ``weight_mask`` (a bit per weight, packed: set where it differs from
+  ``meta["fill"]``, the value the untouched ones hold) and ``weight_values`` (those weights, float32, in
+  order) — a 20,000-game net takes 22 MB instead of 268 MB. Files written before hold ``weights``, the
+  flat array, and still load;
+- ``weights``: the flat weight array, float16 (``dtype="float16"`` halves the file; the
   values are widened to float32 on load); or, with ``dtype="sparse16"`` (the shipped models), only the
   weights training ever touched: ``index_gaps`` (uint32 gaps between the indices of the weights
   that differ from ``meta["fill"]``, the value the untouched ones hold: 0, or the optimistic initial
@@ -42,6 +47,7 @@ from numba import njit
 
 from engine.files import atomic_write
 from engine.game import TdplayError
+from engine.sparse import most_common_value, pack_sparse, small_pages, unpack_sparse
 from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
 from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
 
@@ -70,8 +76,8 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         meta["stage_tables"] = R
         weights = net.weights[:R].reshape(-1)
     fill = 0.0
-    if dtype in ("sparse16", "packed"):
-        fill = _fill_value(weights)
+    if dtype in ("sparse16", "packed", "float32"):
+        fill = most_common_value(weights)
         meta["fill"] = fill
     scale = 1.0
     if dtype == "packed":
@@ -92,7 +98,8 @@ def save_model(path: str, net: NTupleNet, config: dict[str, Any] | None = None, 
         elif dtype == "float16":
             np.savez(f, weights=(weights / np.float32(scale)).astype(np.float16), meta=blob)
         else:
-            np.savez(f, weights=weights.astype(dtype, copy=False), meta=blob)
+            _, mask, values = pack_sparse(weights, fill)
+            np.savez(f, weight_mask=mask, weight_values=values, meta=blob)
 
 
 def _pack(tables: np.ndarray, fill: float, step: float) -> dict[str, np.ndarray]:
@@ -221,14 +228,6 @@ def _half_scale(weights: np.ndarray) -> float:
     return scale
 
 
-def _fill_value(weights: np.ndarray) -> float:
-    """The value most weights still hold (0, or an optimistic initial value): a sparse16 file stores
-    only the weights that differ from it. Found on an evenly spaced sample of 65,536 weights."""
-    sample = weights[:: max(1, weights.size // 65536)]
-    values, counts = np.unique(sample, return_counts=True)
-    return float(values[np.argmax(counts)]) if values.size else 0.0
-
-
 def _tdl2048_meta(net: NTupleNet) -> dict[str, Any]:
     return {"format": "tdl2048", "game": "2048", "encoder": net.feature_name,
             "patterns": net.pattern_string, "size": int(net.size), "config": {}}
@@ -252,6 +251,7 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
         raise TdplayError(f"{path!r} is not a tdplay 2048 model file ({type(e).__name__}: {e})") from None
     if not hasattr(z, "files") or "meta" not in z.files or not (
             "weights" in z.files or {"index_gaps", "values"} <= set(z.files)
+            or {"weight_mask", "weight_values"} <= set(z.files)
             or {"masks", "classes", "low_bits"} <= set(z.files)):
         raise TdplayError(f"{path!r} is not a tdplay 2048 model file (missing weights/meta)")
     try:
@@ -269,7 +269,13 @@ def _open(path: str) -> tuple[dict[str, Any], Any]:
 
 
 def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet, dict[str, Any]]:
-    """The network and its metadata; ``expect_encoder`` (e.g. ``ntuple_4x6patt_v1``) is checked if given."""
+    """The network and its metadata; ``expect_encoder`` (e.g. ``ntuple_4x6patt_v1``) is checked if given.
+    Its tables get ordinary pages (``engine.sparse.small_pages``); a learner copies them into its own."""
+    with small_pages():
+        return _load_model(path, expect_encoder)
+
+
+def _load_model(path: str, expect_encoder: str | None) -> tuple[NTupleNet, dict[str, Any]]:
     if is_tdl2048_file(os.fspath(path)):
         net = load_net(path)
         if expect_encoder is not None and net.feature_name != expect_encoder:
@@ -308,6 +314,11 @@ def load_model(path: str, expect_encoder: str | None = None) -> tuple[NTupleNet,
             if z["masks"].shape[0] != R:
                 raise TdplayError(f"{path!r}: {z['masks'].shape[0]} packed tables, the file says {R}")
             w = _unpack(z["masks"], z["classes"], z["low_bits"], size, float(fill), float(step))
+        elif "weight_mask" in z.files:
+            fill = meta.get("fill", 0.0)
+            if not isinstance(fill, (int, float)) or not np.isfinite(fill):
+                raise TdplayError(f"{path!r}: bad fill value {fill!r}")
+            w = unpack_sparse(z["weight_mask"], z["weight_values"], float(fill), total)
         elif "weights" in z.files:
             w = z["weights"]
             if scale != 1.0:

@@ -8,7 +8,8 @@ call takes the path a command takes (``play``, ``hint``, ``train`` with its TD(0
 backward variants, ``bench``), with the same argument types; the multi-stage (``stages=``) learners and
 search and the preset networks' own learner kernels (``4x6patt``, and ``sj2014_4``, the small preset
 the tests use) are compiled here too, so that neither a first command nor the test suite pays for
-them; so are the model readers (packed, the shipped model's format, and sparse16).
+them; so are the model readers (packed, the shipped model's format, sparse16, and float32: the
+lossless sparse tables of ``engine.sparse`` that model files and checkpoints of every n-tuple game use).
 """
 from __future__ import annotations
 
@@ -73,6 +74,8 @@ def warmup(game) -> None:
         save_model(path, staged.net, dtype="packed", step=4.0)
         load_model(path)
         save_model(path, net, dtype="sparse16")                     # and the one-stage sparse reader
+        load_model(path)
+        save_model(path, net)                                       # float32: engine.sparse, as checkpoints
         load_model(path)
     for agent in (NTupleAgent(net, ply=2, cache_bits=8), HeuristicAgent()):
         agent.reset(game, 0, rng)
