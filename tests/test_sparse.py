@@ -141,3 +141,20 @@ def test_generic_ntuple_model_files_are_sparse_and_old_whole_files_still_load(tm
     old = tmp_path / "old.npz"
     np.savez(old, weights=net.weights, meta=np.load(path)["meta"])
     assert np.array_equal(load_network(str(old))[0].weights, net.weights)
+
+
+def test_small_pages_turns_numpy_huge_pages_off_inside_the_block_only(monkeypatch):
+    from engine import sparse
+    if sparse._set_madvise_hugepage is None:
+        pytest.skip("this numpy has no huge-page switch")
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    before = sparse._set_madvise_hugepage(True)
+    try:
+        with sparse.small_pages():
+            assert sparse._set_madvise_hugepage(False) is False        # it was off inside
+        assert sparse._set_madvise_hugepage(True) is True               # and back on after
+        monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")               # the user's own choice wins
+        with sparse.small_pages():
+            assert sparse._set_madvise_hugepage(True) is True
+    finally:
+        sparse._set_madvise_hugepage(before)
