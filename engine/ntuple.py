@@ -37,7 +37,7 @@ from numba import njit
 
 from engine.files import atomic_write
 from engine.game import TERMINAL, TdplayError
-from engine.sparse import pack_sparse, unpack_sparse
+from engine.sparse import all_finite, pack_sparse, unpack_sparse
 
 FORMAT = "tdplay-ntuple-net"
 VERSION = 1
@@ -309,7 +309,7 @@ def load_network(path: str, *, game: str | None = None,
         raise TdplayError(f"{path!r} is a model for {meta.get('game')!r}, not {game}")
     if expect_encoder is not None and meta.get("encoder") != expect_encoder:
         raise TdplayError(f"{path!r} uses features {meta.get('encoder')!r}, expected {expect_encoder!r}")
-    if w.dtype != np.float32 or w.ndim != 1 or not np.all(np.isfinite(w)):
+    if w.dtype != np.float32 or w.ndim != 1 or not all_finite(w):
         raise TdplayError(f"{path!r}: weights must be a finite 1-D float32 array")
     try:
         net = NTupleNetwork(meta["n_cells"], meta["n_values"], meta["tuples"], meta["symmetries"], weights=w)

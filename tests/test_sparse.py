@@ -158,3 +158,14 @@ def test_small_pages_turns_numpy_huge_pages_off_inside_the_block_only(monkeypatc
             assert sparse._set_madvise_hugepage(True) is True
     finally:
         sparse._set_madvise_hugepage(before)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.float16])
+def test_all_finite_finds_any_nan_or_infinity(dtype):
+    from engine.sparse import all_finite
+    a = np.linspace(-5, 5, 1001).astype(dtype)
+    assert all_finite(a) and all_finite(a.reshape(7, 143)) and all_finite(a[::3])
+    for bad in (np.nan, np.inf, -np.inf):
+        b = a.copy()
+        b[517] = bad
+        assert not all_finite(b) and not all_finite(b[1::2])

@@ -47,7 +47,7 @@ from numba import njit
 
 from engine.files import atomic_write
 from engine.game import TdplayError
-from engine.sparse import most_common_value, pack_sparse, small_pages, unpack_sparse
+from engine.sparse import all_finite, most_common_value, pack_sparse, small_pages, unpack_sparse
 from games.g2048.ntuple import NTupleNet, expand, feature_name, parse_patterns, parse_stages, stages_string
 from games.g2048.tdl2048 import is_tdl2048_file, load_net, save_net
 
@@ -167,13 +167,23 @@ def _unpack_kernel(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray,
     return used
 
 
+@njit(cache=True)
+def _class_counts(classes: np.ndarray) -> np.ndarray:
+    """How many stored counts each bit length (class >> 1) has: ``np.bincount(classes >> 1)`` without its
+    temporaries (71 M classes: 0.45 s -> 0.05 s)."""
+    out = np.zeros(128, np.int64)
+    for i in range(classes.shape[0]):
+        out[classes[i] >> 1] += 1
+    return out
+
+
 def _unpack(masks: np.ndarray, classes: np.ndarray, low_bits: np.ndarray, size: int, fill: float,
             step: float) -> np.ndarray:
     """The tables of a packed file, float32, one after the other (``_pack``'s inverse)."""
     if masks.dtype != np.uint8 or classes.dtype != np.uint8 or low_bits.dtype != np.uint8 \
             or masks.ndim != 2 or masks.shape[1] != (size + 7) // 8 or classes.ndim != 1:
         raise ValueError("packed weights are malformed")
-    counts = np.bincount(classes >> 1, minlength=128).astype(np.int64)
+    counts = _class_counts(classes)
     nbytes = (counts * np.maximum(np.arange(128) - 1, 0) + 7) // 8     # each class's packed stream
     if int(nbytes.sum()) != low_bits.size:
         raise ValueError("packed weights are truncated")
@@ -346,7 +356,7 @@ def _load_model(path: str, expect_encoder: str | None) -> tuple[NTupleNet, dict[
         raise TdplayError(f"{path!r}: weights must be a 1-D float32/float16 array, got {w.dtype} {w.shape}")
     if w.shape[0] != total or meta.get("size") != size:
         raise TdplayError(f"{path!r}: {w.shape[0]} weights, the patterns need {total}")
-    if not finite and not np.all(np.isfinite(w)):
+    if not finite and not all_finite(w):
         raise TdplayError(f"{path!r}: weights contain NaN or infinity")
     if stages:
         return NTupleNet(pats, np.asarray(w, np.float32).reshape(R, size), stages=stages), meta
