@@ -275,6 +275,34 @@ def test_preset_search_equals_the_generic_path_bit_for_bit():
                     assert a.scores(board) == b.scores(board), (patterns, stages, ply)
 
 
+def test_greedy_decision_returns_the_afterstate_and_reward_of_its_move():
+    """The greedy game loop plays the afterstate the decision returns instead of moving the board again:
+    it must be ``move(b, best)``'s, tiles of 256 and more in the top cells included (the board's high
+    bits pass through an int64 scratch), for 4x6patt's own kernel, the generic path and a staged net."""
+    from games.g2048.ntuple import nt_best_move, nt_best_move_staged
+    boards = [int(b) for b in B.random_boards_kernel(60, 5, B.TABLES)]
+    boards += [B.hex_to_board(h) for h in ("8700000000000012", "9830000000000121", "fedcba9876543210",
+                                           "f000000000000001", "1212121212121212")]
+    size = NTupleNet("4x6patt").size
+    w = ((np.arange(size, dtype=np.uint32) * np.uint32(2654435761)) % np.uint32(2001)).astype(np.float32) / 8 - 125
+    nets = [NTupleNet("4x6patt", w), NTupleNet("4x6patt", w, generic=True),
+            NTupleNet("4x6patt", np.stack([w, w[::-1]]), stages="256,512")]
+    sc = np.zeros(4)
+    buf = np.zeros(64 * 4 + 16, np.int64)
+    for net in nets:
+        for board in boards:
+            b = np.uint64(board)
+            if net.stages:
+                d, v, a, r = nt_best_move_staged(net.weights, net.layout(), *net.stage_args(), B.TABLES, b, buf, sc)
+            else:
+                d, v, a, r = nt_best_move(net.weights, net.layout(), B.TABLES, b, buf, sc)
+            if d < 0:
+                assert a == b and r == 0 and all(np.isinf(sc))
+                continue
+            want_a, want_r = B.move(b, d, B.TABLES)
+            assert (a, r) == (want_a, want_r) and v == sc[d] == max(sc)
+
+
 def test_greedy_game_loop_plays_the_games_of_the_general_loop(trained):
     """A 1-ply run without downgrading plays in a loop of its own around the root's greedy decision; a
     downgrade threshold no board reaches sends the same games through the general root: the same

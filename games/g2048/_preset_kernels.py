@@ -6,7 +6,8 @@ value_at<id>(W, buf, o) sums them in value<id>'s order; learn_at<id>(W, buf, o, 
 plain TD step on them; candidates<id>(W, L, tbl, b, buf, base, afters, rews) is the learners' greedy step
 (see games.g2048.learner: _candidates_generic and _learn_plain_generic are the same for any patterns);
 td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC;
-best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root's greedy decision and
+best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root's greedy decision (with its afterstate
+and reward) and
 leaf_value<id>(W, SB, SM, tbl, b) a search leaf's greedy value (ntuple.nt_best_move_staged and
 nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the
 spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,
@@ -197,6 +198,8 @@ def best_move1(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
+        buf[132 + d] = np.int64(a)
+        buf[136 + d] = np.int64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[128 + d] = k
         indices1(a, buf, d * 32)
@@ -211,7 +214,9 @@ def best_move1(W, SB, SM, tbl, b, buf, values):
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
-    return best, best_v
+    if best < 0:
+        return best, best_v, b, np.int64(0)
+    return best, best_v, np.uint64(buf[132 + best]), buf[136 + best]
 
 
 @njit(cache=True)
@@ -580,6 +585,8 @@ def best_move2(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
+        buf[260 + d] = np.int64(a)
+        buf[264 + d] = np.int64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[256 + d] = k
         indices2(a, buf, d * 64)
@@ -594,7 +601,9 @@ def best_move2(W, SB, SM, tbl, b, buf, values):
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
-    return best, best_v
+    if best < 0:
+        return best, best_v, b, np.int64(0)
+    return best, best_v, np.uint64(buf[260 + best]), buf[264 + best]
 
 
 @njit(cache=True)
@@ -834,6 +843,8 @@ def best_move3(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
+        buf[132 + d] = np.int64(a)
+        buf[136 + d] = np.int64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[128 + d] = k
         indices3(a, buf, d * 32)
@@ -848,7 +859,9 @@ def best_move3(W, SB, SM, tbl, b, buf, values):
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
-    return best, best_v
+    if best < 0:
+        return best, best_v, b, np.int64(0)
+    return best, best_v, np.uint64(buf[132 + best]), buf[136 + best]
 
 
 @njit(cache=True)
@@ -1105,6 +1118,8 @@ def best_move4(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
+        buf[164 + d] = np.int64(a)
+        buf[168 + d] = np.int64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[160 + d] = k
         indices4(a, buf, d * 40)
@@ -1119,7 +1134,9 @@ def best_move4(W, SB, SM, tbl, b, buf, values):
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
-    return best, best_v
+    if best < 0:
+        return best, best_v, b, np.int64(0)
+    return best, best_v, np.uint64(buf[164 + best]), buf[168 + best]
 
 
 @njit(cache=True)

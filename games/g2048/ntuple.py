@@ -269,7 +269,8 @@ def generate_preset_kernels() -> str:
            'plain TD step on them; candidates<id>(W, L, tbl, b, buf, base, afters, rews) is the learners\' greedy step\n'
            '(see games.g2048.learner: _candidates_generic and _learn_plain_generic are the same for any patterns);\n'
            'td0_<id>(W, L, tbl, n, seed, alpha, scores, lengths, maxexp) is learner._td0_loop without TC;\n'
-           'best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root\'s greedy decision and\n'
+           'best_move<id>(W, SB, SM, tbl, b, buf, values) is the search root\'s greedy decision (with its afterstate\n'
+           'and reward) and\n'
            'leaf_value<id>(W, SB, SM, tbl, b) a search leaf\'s greedy value (ntuple.nt_best_move_staged and\n'
            'nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the\n'
            'spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,\n'
@@ -335,6 +336,7 @@ def generate_preset_kernels() -> str:
         out += ["", "", "@njit(cache=True)", f"def best_move{pid}(W, SB, SM, tbl, b, buf, values):"] + moves + [
                 "        if a == b:", "            values[d] = -np.inf", "            continue",
                 "        values[d] = np.int64(rr)",
+                f"        buf[{4 * F + 4} + d] = np.int64(a)", f"        buf[{4 * F + 8} + d] = np.int64(rr)",
                 "        k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
                 f"        buf[{4 * F} + d] = k", f"        indices{pid}(a, buf, d * {F})", "        Wk = table(W, k)",
                 f"        for f in range(d * {F}, (d + 1) * {F}):", "            prefetch(Wk, buf[f])",
@@ -342,7 +344,8 @@ def generate_preset_kernels() -> str:
                 "        if values[d] != -np.inf:",
                 f"            values[d] = values[d] + value_at{pid}(table(W, buf[{4 * F} + d]), buf, d * {F})",
                 "            if values[d] > best_v:", "                best_v = values[d]", "                best = d",
-                "    return best, best_v"]
+                "    if best < 0:", "        return best, best_v, b, np.int64(0)",
+                f"    return best, best_v, np.uint64(buf[{4 * F + 4} + best]), buf[{4 * F + 8} + best]"]
         out += ["", "", "@njit(cache=True)", f"def leaf_value{pid}(W, SB, SM, tbl, b):", "    best = -1e300"] + moves + [
                 "        if a != b:",
                 "            k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
@@ -529,10 +532,13 @@ _ONE_TABLE = np.zeros(1, np.int64)     # ... and every stage on table 0
 @njit(cache=True, inline="always")
 def nt_best_move(W, L, tbl, b, buf, values):
     """The greedy decision at board ``b``: ``values[d]`` = r + V(afterstate) of move d (-inf if illegal),
-    returns (best move or -1, its value), ties to the lowest move id. Every legal afterstate's feature
-    indices are computed and their weights prefetched before any is summed, so the cache misses of the
-    four afterstates overlap instead of following one another (``buf``: 32*P + 4 int64 scratch). The same
-    values, bit for bit, as ``r + nt_value(W, L, a)``. (``nt_best_move_staged`` with one table.)"""
+    returns (best move or -1, its value, its afterstate, its reward; ``b`` and 0 if there is no move), ties
+    to the lowest move id. Every legal afterstate's feature indices are computed and their weights
+    prefetched before any is summed, so the cache misses of the four afterstates overlap instead of
+    following one another (``buf``: 32*P + 12 int64 scratch). The same values, bit for bit, as
+    ``r + nt_value(W, L, a)``. A game loop plays the returned afterstate: moving the board again put the
+    move table's lookups on the path from one decision to the next (a greedy run 1.3x slower).
+    (``nt_best_move_staged`` with one table.)"""
     return nt_best_move_staged(W, L, _ONE_STAGE, _ONE_TABLE, tbl, b, buf, values)
 
 
@@ -579,6 +585,8 @@ def _best_move_generic(W, L, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = r
+        buf[4 * F + 4 + d] = np.int64(a)             # kept for the caller: the chosen move's afterstate
+        buf[4 * F + 8 + d] = np.int64(r)             # and reward
         t = SM[stage_of(SB, a)]
         buf[4 * F + d] = t                          # the afterstate's table, after the indices
         nt_indices_at(L, a, buf, d * F)
@@ -593,13 +601,15 @@ def _best_move_generic(W, L, SB, SM, tbl, b, buf, values):
             if values[d] > best_v:
                 best_v = values[d]
                 best = d
-    return best, best_v
+    if best < 0:
+        return best, best_v, b, np.int64(0)
+    return best, best_v, np.uint64(buf[4 * F + 4 + best]), buf[4 * F + 8 + best]
 
 
 @njit(cache=True, inline="always")
 def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
     """``nt_best_move`` on a multi-stage net (``W`` of shape (tables, size); a one-stage net's flat ``W`` with
-    no boundaries is the same decision): each afterstate valued on its own stage's table (``buf``: 32*P + 4
+    no boundaries is the same decision): each afterstate valued on its own stage's table (``buf``: 32*P + 12
     int64 scratch). A preset runs its own kernel (``_preset_kernels.best_move<id>``, its shifts
     and sizes constants): deciding on the preset inside the loop instead halves the speed."""
     pid = preset_id(L)

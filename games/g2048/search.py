@@ -231,10 +231,9 @@ def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv
         steps = 0
         if greedy:
             while True:
-                d = nt_best_move_staged(W, L, SB, SM, tbl, b, buf, sc)[0]
+                d, _, a, r = nt_best_move_staged(W, L, SB, SM, tbl, b, buf, sc)
                 if d < 0:
                     break
-                a, r = move(b, d, tbl)
                 score += r
                 steps += 1
                 b = spawn(a)
@@ -267,10 +266,9 @@ def play_games_kernel(W, L, tbl, n, seed, limit, down, ck, cl, cv, shift, stats,
         steps = 0
         if greedy:
             while True:
-                d = nt_best_move(W, L, tbl, b, buf, sc)[0]
+                d, _, a, r = nt_best_move(W, L, tbl, b, buf, sc)   # its afterstate: no second move()
                 if d < 0:
                     break
-                a, r = move(b, d, tbl)
                 score += r
                 steps += 1
                 b = spawn(a)
