@@ -140,5 +140,6 @@ def test_side_by_side_runs_both_and_reports_the_ratio(tmp_path, capsys):
     assert all(r["tdplay_moves"] == 1000 and r["tdl2048_moves"] == 2 * 90 + 3 * 130 for r in rows)
     out = capsys.readouterr().out
     assert "the CPU" in out and "per move played" in out
+    assert "summed: tdplay" in out and "fastest run: tdplay" in out
     with pytest.raises(TdplayError, match="not an executable"):
         side_by_side(npz, str(tmp_path / "missing"), 5, 1, 0, 1, [str(ours)])

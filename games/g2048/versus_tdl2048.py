@@ -102,6 +102,13 @@ def side_by_side(model: str, binary: str, games: int, ply: int, seed: int, round
               f"TDL2048's CPU time (median; range x{ratios[0]:.2f}-x{ratios[-1]:.2f}), x{statistics.median(per_move):.2f} "
               f"per move played (x{per_move[0]:.2f}-x{per_move[-1]:.2f}: the two programs' games differ after a "
               f"while, and with them their lengths); whole processes, the same weights", file=f)
+        ours_all = [r["tdplay_cpu_s"] for r in rows]
+        theirs_all = [r["tdl2048_cpu_s"] for r in rows]
+        # a machine whose speed swings between runs moves the median; the sums and each side's fastest
+        # run say what the swings hide
+        print(f"summed: tdplay {sum(ours_all):.2f} CPU s, TDL2048 {sum(theirs_all):.2f} (x{sum(ours_all) / max(sum(theirs_all), 1e-9):.2f}); "
+              f"fastest run: tdplay {min(ours_all):.2f} s, TDL2048 {min(theirs_all):.2f} s "
+              f"(x{min(ours_all) / max(min(theirs_all), 1e-9):.2f})", file=f)
         return rows
     finally:
         shutil.rmtree(folder, ignore_errors=True)
