@@ -169,3 +169,24 @@ def test_all_finite_finds_any_nan_or_infinity(dtype):
         b = a.copy()
         b[517] = bad
         assert not all_finite(b) and not all_finite(b[1::2])
+
+
+def test_a_2048_learner_resumes_exactly_from_a_sparse_checkpoint(tmp_path):
+    """A 6-tuple net (16.7 M weights) with TC: weights and both accumulators go through the sparse
+    form; the resumed learner holds the same arrays to the bit and plays on to the same weights."""
+    from games.g2048.learner import NTupleLearner
+    a = NTupleLearner("012345", alpha=1.0, tc=True, lam=0.5, backward=True)
+    a.play_episodes(30, seed=3)
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(str(path), game="2048", encoder=a.encoder_name, games_played=30, chunks_done=1,
+                    config={}, learner_state=a.state_dict())
+    names = zipfile.ZipFile(path).namelist()
+    assert sum(n.endswith(".mask.npy") for n in names) == 3          # weights, E and A
+    assert path.stat().st_size < a.net.weights.nbytes
+    b = NTupleLearner("012345", alpha=1.0, tc=True, lam=0.5, backward=True)
+    b.load_state_dict(load_checkpoint(str(path), game="2048")["learner"])
+    for x, y in ((a.net.weights, b.net.weights), (a.E, b.E), (a.A, b.A)):
+        assert np.array_equal(x.view(np.uint32), y.view(np.uint32))
+    a.play_episodes(10, seed=4)
+    b.play_episodes(10, seed=4)
+    assert np.array_equal(a.net.weights, b.net.weights)
