@@ -6,6 +6,9 @@ stores one bit per entry (set where the entry differs from that *fill* value, co
 20,000 games (5% of its 67 M weights touched) takes 22 MB this way instead of 268 MB, one after 1.5 M
 games (38%) 111 MB; writing and reading them costs a pass over the table, where writing the whole
 table cost this machine about a second of system time per copy.
+
+Two helpers for the same tables live here too: ``all_finite`` (the load-time check, in one pass) and
+``small_pages`` (the memory pages a table loaded to play with is given).
 """
 from __future__ import annotations
 
