@@ -298,9 +298,12 @@ def load_network(path: str, *, game: str | None = None,
             fill, size = (meta.get("fill"), meta.get("size")) if isinstance(meta, dict) else (None, None)
             if not isinstance(fill, (int, float)) or not np.isfinite(fill) or not isinstance(size, int):
                 raise ValueError("bad fill value or size")
-            w = unpack_sparse(z["weight_mask"], z["weight_values"], float(fill), size)
+            values = z["weight_values"]
+            finite = values.dtype == np.float32 and all_finite(values)    # the fill is checked above
+            w = unpack_sparse(z["weight_mask"], values, float(fill), size)
         else:
             w = z["weights"]
+            finite = w.dtype == np.float32 and all_finite(w)
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, UnicodeDecodeError) as e:
         raise TdplayError(f"{path!r} is not a readable n-tuple model file ({type(e).__name__})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != VERSION:
@@ -309,7 +312,7 @@ def load_network(path: str, *, game: str | None = None,
         raise TdplayError(f"{path!r} is a model for {meta.get('game')!r}, not {game}")
     if expect_encoder is not None and meta.get("encoder") != expect_encoder:
         raise TdplayError(f"{path!r} uses features {meta.get('encoder')!r}, expected {expect_encoder!r}")
-    if w.dtype != np.float32 or w.ndim != 1 or not all_finite(w):
+    if w.dtype != np.float32 or w.ndim != 1 or not finite:
         raise TdplayError(f"{path!r}: weights must be a finite 1-D float32 array")
     try:
         net = NTupleNetwork(meta["n_cells"], meta["n_values"], meta["tuples"], meta["symmetries"], weights=w)

@@ -190,3 +190,23 @@ def test_a_2048_learner_resumes_exactly_from_a_sparse_checkpoint(tmp_path):
     a.play_episodes(10, seed=4)
     b.play_episodes(10, seed=4)
     assert np.array_equal(a.net.weights, b.net.weights)
+
+
+def test_a_sparse_model_file_with_a_nan_weight_is_refused_in_one_line(tmp_path):
+    """The finiteness check of a sparse file looks at the stored weights (the fill is checked apart)."""
+    from engine.game import TdplayError
+    from engine.ntuple import NTupleNetwork, load_network, save_network
+    from games.g2048.model import load_model, save_model
+    from games.g2048.ntuple import NTupleNet, parse_patterns
+    net = NTupleNet(parse_patterns("0123"))
+    net.weights[:] = _table(net.weights.size, 0.0, 0.1)
+    net.weights[77] = np.nan
+    save_model(str(tmp_path / "m.npz"), net)
+    with pytest.raises(TdplayError, match="NaN or infinity"):
+        load_model(str(tmp_path / "m.npz"))
+    gen = NTupleNetwork(9, 3, [[0, 1, 2]])
+    gen.weights[:] = 1.0
+    gen.weights[5] = np.inf
+    save_network(str(tmp_path / "g.npz"), gen, game="g", encoder="e")
+    with pytest.raises(TdplayError, match="finite"):
+        load_network(str(tmp_path / "g.npz"))

@@ -238,6 +238,14 @@ def _half_scale(weights: np.ndarray) -> float:
     return scale
 
 
+def _fill_of(meta: dict[str, Any], path: str) -> float:
+    """The value a sparse file's unstored weights hold (files written before optimistic nets: 0)."""
+    fill = meta.get("fill", 0.0)
+    if not isinstance(fill, (int, float)) or not np.isfinite(fill):
+        raise TdplayError(f"{path!r}: bad fill value {fill!r}")
+    return float(fill)
+
+
 def _tdl2048_meta(net: NTupleNet) -> dict[str, Any]:
     return {"format": "tdl2048", "game": "2048", "encoder": net.feature_name,
             "patterns": net.pattern_string, "size": int(net.size), "config": {}}
@@ -325,10 +333,11 @@ def _load_model(path: str, expect_encoder: str | None) -> tuple[NTupleNet, dict[
                 raise TdplayError(f"{path!r}: {z['masks'].shape[0]} packed tables, the file says {R}")
             w = _unpack(z["masks"], z["classes"], z["low_bits"], size, float(fill), float(step))
         elif "weight_mask" in z.files:
-            fill = meta.get("fill", 0.0)
-            if not isinstance(fill, (int, float)) or not np.isfinite(fill):
-                raise TdplayError(f"{path!r}: bad fill value {fill!r}")
-            w = unpack_sparse(z["weight_mask"], z["weight_values"], float(fill), total)
+            values = z["weight_values"]
+            if values.dtype == np.float32 and not all_finite(values):
+                raise TdplayError(f"{path!r}: weights contain NaN or infinity")
+            w = unpack_sparse(z["weight_mask"], values, _fill_of(meta, path), total)
+            finite = True                            # every stored weight checked, and the fill
         elif "weights" in z.files:
             w = z["weights"]
             if scale != 1.0:
@@ -337,9 +346,7 @@ def _load_model(path: str, expect_encoder: str | None) -> tuple[NTupleNet, dict[
             gaps, values = z["index_gaps"], z["values"]
             if gaps.shape != values.shape or gaps.dtype != np.uint32 or values.dtype != np.float16:
                 raise TdplayError(f"{path!r}: sparse weights are malformed")
-            fill = meta.get("fill", 0.0)            # files written before optimistic nets: 0
-            if not isinstance(fill, (int, float)) or not np.isfinite(fill):
-                raise TdplayError(f"{path!r}: bad fill value {fill!r}")
+            fill = _fill_of(meta, path)
             w = np.zeros(total, np.float32)          # zeroed as mapped: with fill 0 only stored weights are written
             with np.errstate(invalid="ignore"):     # the NaN bit patterns: refused only if used
                 lut = np.arange(1 << 16, dtype=np.uint32).astype(np.uint16).view(np.float16).astype(np.float32) \
