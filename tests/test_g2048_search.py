@@ -288,7 +288,7 @@ def test_greedy_decision_returns_the_afterstate_and_reward_of_its_move():
     nets = [NTupleNet("4x6patt", w), NTupleNet("4x6patt", w, generic=True),
             NTupleNet("4x6patt", np.stack([w, w[::-1]]), stages="256,512")]
     sc = np.zeros(4)
-    buf = np.zeros(64 * 4 + 16, np.int64)
+    buf = np.zeros(64 * 4 + 16, np.uint64)
     for net in nets:
         for board in boards:
             b = np.uint64(board)

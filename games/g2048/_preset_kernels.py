@@ -11,7 +11,7 @@ and reward) and
 leaf_value<id>(W, SB, SM, tbl, b) a search leaf's greedy value (ntuple.nt_best_move_staged and
 nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the
 spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,
-buf its 8*8*P + 16 int64 scratch): W is one flat
+buf its 8*8*P + 16 uint64 scratch): W is one flat
 table, or a multi-stage net's (tables, size) with SB, SM."""
 import numpy as np
 from numba import njit
@@ -20,15 +20,16 @@ from games.g2048._prefetch import prefetch, table
 from games.g2048.kernels import P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose
 
 _U15 = np.uint64(15)
+_ILLEGAL = np.uint64(0xFFFFFFFFFFFFFFFF)  # a move that changes nothing
 
 
 # 4x6patt: 012345 456789 012456 45689a
 @njit(cache=True, inline="always")
 def _sum1(W, s):
-    return (np.float64(W[0 + np.int64((s & np.uint64(0xffffff)))])
-            + W[16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))]
-            + W[33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))]
-            + W[50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
+    return (np.float64(W[((s & np.uint64(0xffffff)))])
+            + W[np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))]
+            + W[np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))]
+            + W[np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
 
 
 @njit(cache=True)
@@ -54,45 +55,45 @@ def indices1(b, out, o):
     tv = transpose(v)
     thv = transpose(hv)
     s = b
-    out[o + 0] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 1] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 2] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 3] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 0] = ((s & np.uint64(0xffffff)))
+    out[o + 1] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 2] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 3] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = h
-    out[o + 4] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 5] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 6] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 7] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 4] = ((s & np.uint64(0xffffff)))
+    out[o + 5] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 6] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 7] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = v
-    out[o + 8] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 9] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 10] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 11] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 8] = ((s & np.uint64(0xffffff)))
+    out[o + 9] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 10] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 11] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = hv
-    out[o + 12] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 13] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 14] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 15] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 12] = ((s & np.uint64(0xffffff)))
+    out[o + 13] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 14] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 15] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tb
-    out[o + 16] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 17] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 18] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 19] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 16] = ((s & np.uint64(0xffffff)))
+    out[o + 17] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 18] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 19] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = th
-    out[o + 20] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 21] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 22] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 23] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 20] = ((s & np.uint64(0xffffff)))
+    out[o + 21] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 22] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 23] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tv
-    out[o + 24] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 25] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 26] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 27] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 24] = ((s & np.uint64(0xffffff)))
+    out[o + 25] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 26] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 27] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = thv
-    out[o + 28] = 0 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 29] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 30] = 33554432 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 31] = 50331648 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 28] = ((s & np.uint64(0xffffff)))
+    out[o + 29] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 30] = np.uint64(33554432) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 31] = np.uint64(50331648) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
 
 
 @njit(cache=True, inline="always")
@@ -198,8 +199,8 @@ def best_move1(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
-        buf[132 + d] = np.int64(a)
-        buf[136 + d] = np.int64(rr)
+        buf[132 + d] = a
+        buf[136 + d] = np.uint64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[128 + d] = k
         indices1(a, buf, d * 32)
@@ -216,7 +217,7 @@ def best_move1(W, SB, SM, tbl, b, buf, values):
                 best = d
     if best < 0:
         return best, best_v, b, np.int64(0)
-    return best, best_v, np.uint64(buf[132 + best]), buf[136 + best]
+    return best, best_v, buf[132 + best], np.int64(buf[136 + best])
 
 
 @njit(cache=True)
@@ -249,8 +250,8 @@ def _spawn_leaf1(W, buf, c):
     best = -1e300
     for d in range(4):
         r = buf[ro + d]
-        if r >= 0:
-            v = r + value_at1(table(W, buf[ro + 8 + d]), buf, o + d * 32)
+        if r != _ILLEGAL:
+            v = np.int64(r) + value_at1(table(W, buf[ro + 8 + d]), buf, o + d * 32)
             if v > best:
                 best = v
     return 0.0 if best == -1e300 else best
@@ -285,11 +286,11 @@ def spawn_mean1(W, SB, SM, tbl, c, buf):
                 else:
                     a, rr = _rows(b, tbl, 0)
                 if a == b:
-                    buf[ro + d] = -1
+                    buf[ro + d] = _ILLEGAL
                     continue
                 k = SM[stage_of(SB, a)] if SB.shape[0] else 0
                 buf[ro + 8 + d] = k
-                buf[ro + d] = np.int64(rr)
+                buf[ro + d] = np.uint64(rr)
                 indices1(a, buf, o + d * 32)
                 Wk = table(W, k)
                 for f in range(o + d * 32, o + (d + 1) * 32):
@@ -306,7 +307,7 @@ def spawn_mean1(W, SB, SM, tbl, c, buf):
 @njit(cache=True, nogil=True)
 def td0_1(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
-    buf = np.empty(32 * 8, np.int64)
+    buf = np.empty(32 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     scale = alpha / 32
@@ -344,14 +345,14 @@ def td0_1(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
 # 8x6patt: 012456 456789 012345 234569 01259a 345678 134567 01489a
 @njit(cache=True, inline="always")
 def _sum2(W, s):
-    return (np.float64(W[0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))])
-            + W[16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))]
-            + W[33554432 + np.int64((s & np.uint64(0xffffff)))]
-            + W[50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))]
-            + W[67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))]
-            + W[83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))]
-            + W[100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))]
-            + W[117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
+    return (np.float64(W[((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))])
+            + W[np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))]
+            + W[np.uint64(33554432) + ((s & np.uint64(0xffffff)))]
+            + W[np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))]
+            + W[np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))]
+            + W[np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))]
+            + W[np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))]
+            + W[np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
 
 
 @njit(cache=True)
@@ -377,77 +378,77 @@ def indices2(b, out, o):
     tv = transpose(v)
     thv = transpose(hv)
     s = b
-    out[o + 0] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 1] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 2] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 3] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 4] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 5] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 6] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 7] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 0] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 1] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 2] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 3] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 4] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 5] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 6] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 7] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = h
-    out[o + 8] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 9] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 10] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 11] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 12] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 13] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 14] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 15] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 8] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 9] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 10] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 11] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 12] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 13] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 14] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 15] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = v
-    out[o + 16] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 17] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 18] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 19] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 20] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 21] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 22] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 23] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 16] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 17] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 18] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 19] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 20] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 21] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 22] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 23] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = hv
-    out[o + 24] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 25] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 26] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 27] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 28] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 29] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 30] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 31] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 24] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 25] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 26] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 27] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 28] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 29] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 30] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 31] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tb
-    out[o + 32] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 33] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 34] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 35] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 36] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 37] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 38] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 39] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 32] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 33] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 34] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 35] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 36] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 37] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 38] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 39] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = th
-    out[o + 40] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 41] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 42] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 43] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 44] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 45] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 46] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 47] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 40] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 41] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 42] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 43] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 44] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 45] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 46] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 47] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tv
-    out[o + 48] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 49] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 50] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 51] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 52] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 53] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 54] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 55] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 48] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 49] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 50] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 51] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 52] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 53] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 54] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 55] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = thv
-    out[o + 56] = 0 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 57] = 16777216 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffffff)))
-    out[o + 58] = 33554432 + np.int64((s & np.uint64(0xffffff)))
-    out[o + 59] = 50331648 + np.int64(((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
-    out[o + 60] = 67108864 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
-    out[o + 61] = 83886080 + np.int64(((s >> np.uint64(12)) & np.uint64(0xffffff)))
-    out[o + 62] = 100663296 + np.int64(((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
-    out[o + 63] = 117440512 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 56] = ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 57] = np.uint64(16777216) + (((s >> np.uint64(16)) & np.uint64(0xffffff)))
+    out[o + 58] = np.uint64(33554432) + ((s & np.uint64(0xffffff)))
+    out[o + 59] = np.uint64(50331648) + (((s >> np.uint64(8)) & np.uint64(0xfffff)) | (((s >> np.uint64(36)) & np.uint64(0xf)) << np.uint64(20)))
+    out[o + 60] = np.uint64(67108864) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(20)) & np.uint64(0xf)) << np.uint64(12)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(16)))
+    out[o + 61] = np.uint64(83886080) + (((s >> np.uint64(12)) & np.uint64(0xffffff)))
+    out[o + 62] = np.uint64(100663296) + (((s >> np.uint64(4)) & np.uint64(0xf)) | (((s >> np.uint64(12)) & np.uint64(0xfffff)) << np.uint64(4)))
+    out[o + 63] = np.uint64(117440512) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xf)) << np.uint64(8)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
 
 
 @njit(cache=True, inline="always")
@@ -585,8 +586,8 @@ def best_move2(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
-        buf[260 + d] = np.int64(a)
-        buf[264 + d] = np.int64(rr)
+        buf[260 + d] = a
+        buf[264 + d] = np.uint64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[256 + d] = k
         indices2(a, buf, d * 64)
@@ -603,7 +604,7 @@ def best_move2(W, SB, SM, tbl, b, buf, values):
                 best = d
     if best < 0:
         return best, best_v, b, np.int64(0)
-    return best, best_v, np.uint64(buf[260 + best]), buf[264 + best]
+    return best, best_v, buf[260 + best], np.int64(buf[264 + best])
 
 
 @njit(cache=True)
@@ -632,7 +633,7 @@ def leaf_value2(W, SB, SM, tbl, b):
 @njit(cache=True, nogil=True)
 def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
-    buf = np.empty(64 * 8, np.int64)
+    buf = np.empty(64 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     scale = alpha / 64
@@ -670,10 +671,10 @@ def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
 # sj2014: 0123 4567 012456 45689a
 @njit(cache=True, inline="always")
 def _sum3(W, s):
-    return (np.float64(W[0 + np.int64((s & np.uint64(0xffff)))])
-            + W[65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))]
-            + W[131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))]
-            + W[16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
+    return (np.float64(W[((s & np.uint64(0xffff)))])
+            + W[np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))]
+            + W[np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))]
+            + W[np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))])
 
 
 @njit(cache=True)
@@ -699,45 +700,45 @@ def indices3(b, out, o):
     tv = transpose(v)
     thv = transpose(hv)
     s = b
-    out[o + 0] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 1] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 2] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 3] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 0] = ((s & np.uint64(0xffff)))
+    out[o + 1] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 2] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 3] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = h
-    out[o + 4] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 5] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 6] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 7] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 4] = ((s & np.uint64(0xffff)))
+    out[o + 5] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 6] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 7] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = v
-    out[o + 8] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 9] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 10] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 11] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 8] = ((s & np.uint64(0xffff)))
+    out[o + 9] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 10] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 11] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = hv
-    out[o + 12] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 13] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 14] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 15] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 12] = ((s & np.uint64(0xffff)))
+    out[o + 13] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 14] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 15] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tb
-    out[o + 16] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 17] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 18] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 19] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 16] = ((s & np.uint64(0xffff)))
+    out[o + 17] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 18] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 19] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = th
-    out[o + 20] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 21] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 22] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 23] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 20] = ((s & np.uint64(0xffff)))
+    out[o + 21] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 22] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 23] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = tv
-    out[o + 24] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 25] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 26] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 27] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 24] = ((s & np.uint64(0xffff)))
+    out[o + 25] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 26] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 27] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
     s = thv
-    out[o + 28] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 29] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 30] = 131072 + np.int64((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
-    out[o + 31] = 16908288 + np.int64(((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 28] = ((s & np.uint64(0xffff)))
+    out[o + 29] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 30] = np.uint64(131072) + ((s & np.uint64(0xfff)) | (((s >> np.uint64(16)) & np.uint64(0xfff)) << np.uint64(12)))
+    out[o + 31] = np.uint64(16908288) + (((s >> np.uint64(16)) & np.uint64(0xfff)) | (((s >> np.uint64(32)) & np.uint64(0xfff)) << np.uint64(12)))
 
 
 @njit(cache=True, inline="always")
@@ -843,8 +844,8 @@ def best_move3(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
-        buf[132 + d] = np.int64(a)
-        buf[136 + d] = np.int64(rr)
+        buf[132 + d] = a
+        buf[136 + d] = np.uint64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[128 + d] = k
         indices3(a, buf, d * 32)
@@ -861,7 +862,7 @@ def best_move3(W, SB, SM, tbl, b, buf, values):
                 best = d
     if best < 0:
         return best, best_v, b, np.int64(0)
-    return best, best_v, np.uint64(buf[132 + best]), buf[136 + best]
+    return best, best_v, buf[132 + best], np.int64(buf[136 + best])
 
 
 @njit(cache=True)
@@ -890,7 +891,7 @@ def leaf_value3(W, SB, SM, tbl, b):
 @njit(cache=True, nogil=True)
 def td0_3(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
-    buf = np.empty(32 * 8, np.int64)
+    buf = np.empty(32 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     scale = alpha / 32
@@ -928,11 +929,11 @@ def td0_3(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
 # sj2014_4: 0123 4567 0145 1256 569a
 @njit(cache=True, inline="always")
 def _sum4(W, s):
-    return (np.float64(W[0 + np.int64((s & np.uint64(0xffff)))])
-            + W[65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))]
-            + W[131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))]
-            + W[196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))]
-            + W[262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))])
+    return (np.float64(W[((s & np.uint64(0xffff)))])
+            + W[np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))]
+            + W[np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))]
+            + W[np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))]
+            + W[np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))])
 
 
 @njit(cache=True)
@@ -958,53 +959,53 @@ def indices4(b, out, o):
     tv = transpose(v)
     thv = transpose(hv)
     s = b
-    out[o + 0] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 1] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 2] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 3] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 4] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 0] = ((s & np.uint64(0xffff)))
+    out[o + 1] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 2] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 3] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 4] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = h
-    out[o + 5] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 6] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 7] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 8] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 9] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 5] = ((s & np.uint64(0xffff)))
+    out[o + 6] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 7] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 8] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 9] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = v
-    out[o + 10] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 11] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 12] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 13] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 14] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 10] = ((s & np.uint64(0xffff)))
+    out[o + 11] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 12] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 13] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 14] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = hv
-    out[o + 15] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 16] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 17] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 18] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 19] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 15] = ((s & np.uint64(0xffff)))
+    out[o + 16] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 17] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 18] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 19] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = tb
-    out[o + 20] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 21] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 22] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 23] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 24] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 20] = ((s & np.uint64(0xffff)))
+    out[o + 21] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 22] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 23] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 24] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = th
-    out[o + 25] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 26] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 27] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 28] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 29] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 25] = ((s & np.uint64(0xffff)))
+    out[o + 26] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 27] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 28] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 29] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = tv
-    out[o + 30] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 31] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 32] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 33] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 34] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 30] = ((s & np.uint64(0xffff)))
+    out[o + 31] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 32] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 33] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 34] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
     s = thv
-    out[o + 35] = 0 + np.int64((s & np.uint64(0xffff)))
-    out[o + 36] = 65536 + np.int64(((s >> np.uint64(16)) & np.uint64(0xffff)))
-    out[o + 37] = 131072 + np.int64((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 38] = 196608 + np.int64(((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
-    out[o + 39] = 262144 + np.int64(((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 35] = ((s & np.uint64(0xffff)))
+    out[o + 36] = np.uint64(65536) + (((s >> np.uint64(16)) & np.uint64(0xffff)))
+    out[o + 37] = np.uint64(131072) + ((s & np.uint64(0xff)) | (((s >> np.uint64(16)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 38] = np.uint64(196608) + (((s >> np.uint64(4)) & np.uint64(0xff)) | (((s >> np.uint64(20)) & np.uint64(0xff)) << np.uint64(8)))
+    out[o + 39] = np.uint64(262144) + (((s >> np.uint64(20)) & np.uint64(0xff)) | (((s >> np.uint64(36)) & np.uint64(0xff)) << np.uint64(8)))
 
 
 @njit(cache=True, inline="always")
@@ -1118,8 +1119,8 @@ def best_move4(W, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = np.int64(rr)
-        buf[164 + d] = np.int64(a)
-        buf[168 + d] = np.int64(rr)
+        buf[164 + d] = a
+        buf[168 + d] = np.uint64(rr)
         k = SM[stage_of(SB, a)] if SB.shape[0] else 0
         buf[160 + d] = k
         indices4(a, buf, d * 40)
@@ -1136,7 +1137,7 @@ def best_move4(W, SB, SM, tbl, b, buf, values):
                 best = d
     if best < 0:
         return best, best_v, b, np.int64(0)
-    return best, best_v, np.uint64(buf[164 + best]), buf[168 + best]
+    return best, best_v, buf[164 + best], np.int64(buf[168 + best])
 
 
 @njit(cache=True)
@@ -1165,7 +1166,7 @@ def leaf_value4(W, SB, SM, tbl, b):
 @njit(cache=True, nogil=True)
 def td0_4(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     np.random.seed(seed)
-    buf = np.empty(40 * 8, np.int64)
+    buf = np.empty(40 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     scale = alpha / 40

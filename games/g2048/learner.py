@@ -200,7 +200,7 @@ def _td0_loop(cand, learn, W, E, A, L, tbl, n, seed, alpha, use_tc, scores, leng
     np.random.seed(seed)
     P = L[3].shape[0]
     F = 8 * P
-    buf = np.empty(8 * F, np.int64)
+    buf = np.empty(8 * F, np.uint64)    # unsigned indices: no negative-index fix-up (ntuple._index_expr)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     scale = alpha / F
@@ -405,10 +405,10 @@ def _backward_loop(cand, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, 
     np.random.seed(seed)
     P = L[3].shape[0]
     F = 8 * P
-    buf = np.empty(4 * F, np.int64)
+    buf = np.empty(4 * F, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
-    ib = np.empty(2 * F, np.int64)
+    ib = np.empty(2 * F, np.uint64)
     sts = np.empty(1 << 14, np.uint64)   # state before move t
     aft = np.empty(1 << 14, np.uint64)   # afterstate of move t
     rw = np.empty(1 << 14, np.int64)     # reward of move t
@@ -552,7 +552,7 @@ def train_td0_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, use_tc, 
     np.random.seed(seed)
     P = L[3].shape[0]
     F = 8 * P
-    buf = np.empty(8 * F, np.int64)
+    buf = np.empty(8 * F, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     stg = np.zeros(4, np.int64)
@@ -598,11 +598,11 @@ def train_backward_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, lam
     np.random.seed(seed)
     P = L[3].shape[0]
     F = 8 * P
-    buf = np.empty(4 * F, np.int64)
+    buf = np.empty(4 * F, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
     stg = np.zeros(4, np.int64)
-    ib = np.empty(F, np.int64)
+    ib = np.empty(F, np.uint64)
     sts = np.empty(1 << 14, np.uint64)
     aft = np.empty(1 << 14, np.uint64)
     rw = np.empty(1 << 14, np.int64)

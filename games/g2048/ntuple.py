@@ -210,6 +210,9 @@ def _runs(p):
 
 
 def _index_expr(p, base):
+    # unsigned on purpose: numba wraps every signed array index (a negative one counts from the end), and
+    # an unsigned one needs no such fix-up; with the index buffers unsigned too, 4x6patt's training and
+    # 1-ply play run 8-16% faster, with the same results to the bit
     terms = []
     for a, m, d in _runs(p):
         t = "s" if a == 0 else f"(s >> np.uint64({a}))"
@@ -217,14 +220,15 @@ def _index_expr(p, base):
         if d:
             t = f"({t} << np.uint64({d}))"
         terms.append(t)
-    return f"{base} + np.int64({' | '.join(terms)})"
+    expr = ' | '.join(terms)
+    return f"np.uint64({base}) + ({expr})" if base else f"({expr})"
 
 
 # td0_<id>: games.g2048.learner's TD(0) loop (``_td0_loop`` without TC) with the preset's steps inlined.
 # A deliberate copy: with its sizes as literals it trains 4x6patt at 2.0 M moves/s on an idle core, where
 # ``_td0_loop`` on the same preset steps gives the same weights at 1.8 M/s.
 _TD0_TEMPLATE = """np.random.seed(seed)
-buf = np.empty({F} * 8, np.int64)
+buf = np.empty({F} * 8, np.uint64)
 afters = np.zeros(4, np.uint64)
 rews = np.zeros(4, np.int64)
 scale = alpha / {F}
@@ -274,12 +278,12 @@ def generate_preset_kernels() -> str:
            'leaf_value<id>(W, SB, SM, tbl, b) a search leaf\'s greedy value (ntuple.nt_best_move_staged and\n'
            'nt_leaf_value_staged), spawn_mean<id>(W, SB, SM, tbl, c, buf) the mean of leaf_value<id> over the\n'
            'spawns of afterstate c, for 4x6patt only, the preset compiled as its own (ntuple.nt_spawn_mean_staged,\n'
-           'buf its 8*8*P + 16 int64 scratch): W is one flat\n'
+           'buf its 8*8*P + 16 uint64 scratch): W is one flat\n'
            'table, or a multi-stage net\'s (tables, size) with SB, SM."""',
            "import numpy as np", "from numba import njit", "",
            "from games.g2048._prefetch import prefetch, table",
            "from games.g2048.kernels import P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose",
-           "", "_U15 = np.uint64(15)", ""]
+           "", "_U15 = np.uint64(15)", "_ILLEGAL = np.uint64(0xFFFFFFFFFFFFFFFF)  # a move that changes nothing", ""]
     syms = ["b", "h", "v", "hv", "tb", "th", "tv", "thv"]
     prologue = ["    h = mirror_cols(b)", "    v = mirror_rows(b)", "    hv = mirror_rows(h)",
                 "    tb = transpose(b)", "    th = transpose(h)", "    tv = transpose(v)", "    thv = transpose(hv)"]
@@ -336,7 +340,7 @@ def generate_preset_kernels() -> str:
         out += ["", "", "@njit(cache=True)", f"def best_move{pid}(W, SB, SM, tbl, b, buf, values):"] + moves + [
                 "        if a == b:", "            values[d] = -np.inf", "            continue",
                 "        values[d] = np.int64(rr)",
-                f"        buf[{4 * F + 4} + d] = np.int64(a)", f"        buf[{4 * F + 8} + d] = np.int64(rr)",
+                f"        buf[{4 * F + 4} + d] = a", f"        buf[{4 * F + 8} + d] = np.uint64(rr)",
                 "        k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
                 f"        buf[{4 * F} + d] = k", f"        indices{pid}(a, buf, d * {F})", "        Wk = table(W, k)",
                 f"        for f in range(d * {F}, (d + 1) * {F}):", "            prefetch(Wk, buf[f])",
@@ -345,7 +349,7 @@ def generate_preset_kernels() -> str:
                 f"            values[d] = values[d] + value_at{pid}(table(W, buf[{4 * F} + d]), buf, d * {F})",
                 "            if values[d] > best_v:", "                best_v = values[d]", "                best = d",
                 "    if best < 0:", "        return best, best_v, b, np.int64(0)",
-                f"    return best, best_v, np.uint64(buf[{4 * F + 4} + best]), buf[{4 * F + 8} + best]"]
+                f"    return best, best_v, buf[{4 * F + 4} + best], np.int64(buf[{4 * F + 8} + best])"]
         out += ["", "", "@njit(cache=True)", f"def leaf_value{pid}(W, SB, SM, tbl, b):", "    best = -1e300"] + moves + [
                 "        if a != b:",
                 "            k = SM[stage_of(SB, a)] if SB.shape[0] else 0",
@@ -359,8 +363,8 @@ def generate_preset_kernels() -> str:
             out += [
                 "", "", '@njit(cache=True, inline="always")', f"def _spawn_leaf{pid}(W, buf, c):",
                 f"    o = c * {4 * F}", f"    ro = {8 * F} + c * 4", "    best = -1e300", "    for d in range(4):",
-                "        r = buf[ro + d]", "        if r >= 0:",
-                f"            v = r + value_at{pid}(table(W, buf[ro + 8 + d]), buf, o + d * {F})",
+                "        r = buf[ro + d]", "        if r != _ILLEGAL:",
+                f"            v = np.int64(r) + value_at{pid}(table(W, buf[ro + 8 + d]), buf, o + d * {F})",
                 "            if v > best:", "                best = v",
                 "    return 0.0 if best == -1e300 else best",
                 "", "", "@njit(cache=True)", f"def spawn_mean{pid}(W, SB, SM, tbl, c, buf):",
@@ -369,9 +373,9 @@ def generate_preset_kernels() -> str:
                 "            continue", "        n += 1", "        for e in range(1, 3):",
                 "            b = c | (np.uint64(e) << sh)", f"            o = cur * {4 * F}", f"            ro = {8 * F} + cur * 4"] + [
                 "        " + ln for ln in moves] + [
-                "                if a == b:", "                    buf[ro + d] = -1", "                    continue",
+                "                if a == b:", "                    buf[ro + d] = _ILLEGAL", "                    continue",
                 "                k = SM[stage_of(SB, a)] if SB.shape[0] else 0", "                buf[ro + 8 + d] = k",
-                "                buf[ro + d] = np.int64(rr)", f"                indices{pid}(a, buf, o + d * {F})",
+                "                buf[ro + d] = np.uint64(rr)", f"                indices{pid}(a, buf, o + d * {F})",
                 "                Wk = table(W, k)",
                 f"                for f in range(o + d * {F}, o + (d + 1) * {F}):", "                    prefetch(Wk, buf[f])",
                 "            if pending:", f"                s += pw * _spawn_leaf{pid}(W, buf, 1 - cur)",
@@ -535,7 +539,7 @@ def nt_best_move(W, L, tbl, b, buf, values):
     returns (best move or -1, its value, its afterstate, its reward; ``b`` and 0 if there is no move), ties
     to the lowest move id. Every legal afterstate's feature indices are computed and their weights
     prefetched before any is summed, so the cache misses of the four afterstates overlap instead of
-    following one another (``buf``: 32*P + 12 int64 scratch). The same values, bit for bit, as
+    following one another (``buf``: 32*P + 12 uint64 scratch). The same values, bit for bit, as
     ``r + nt_value(W, L, a)``. A game loop plays the returned afterstate: moving the board again put the
     move table's lookups on the path from one decision to the next (a greedy run 1.3x slower).
     (``nt_best_move_staged`` with one table.)"""
@@ -585,8 +589,8 @@ def _best_move_generic(W, L, SB, SM, tbl, b, buf, values):
             values[d] = -np.inf
             continue
         values[d] = r
-        buf[4 * F + 4 + d] = np.int64(a)             # kept for the caller: the chosen move's afterstate
-        buf[4 * F + 8 + d] = np.int64(r)             # and reward
+        buf[4 * F + 4 + d] = a                      # kept for the caller: the chosen move's afterstate
+        buf[4 * F + 8 + d] = np.uint64(r)           # and reward
         t = SM[stage_of(SB, a)]
         buf[4 * F + d] = t                          # the afterstate's table, after the indices
         nt_indices_at(L, a, buf, d * F)
@@ -603,14 +607,14 @@ def _best_move_generic(W, L, SB, SM, tbl, b, buf, values):
                 best = d
     if best < 0:
         return best, best_v, b, np.int64(0)
-    return best, best_v, np.uint64(buf[4 * F + 4 + best]), buf[4 * F + 8 + best]
+    return best, best_v, buf[4 * F + 4 + best], np.int64(buf[4 * F + 8 + best])
 
 
 @njit(cache=True, inline="always")
 def nt_best_move_staged(W, L, SB, SM, tbl, b, buf, values):
     """``nt_best_move`` on a multi-stage net (``W`` of shape (tables, size); a one-stage net's flat ``W`` with
     no boundaries is the same decision): each afterstate valued on its own stage's table (``buf``: 32*P + 12
-    int64 scratch). A preset runs its own kernel (``_preset_kernels.best_move<id>``, its shifts
+    uint64 scratch). A preset runs its own kernel (``_preset_kernels.best_move<id>``, its shifts
     and sizes constants): deciding on the preset inside the loop instead halves the speed."""
     pid = preset_id(L)
     if pid == 1:
@@ -671,7 +675,7 @@ def nt_spawn_mean_staged(W, L, SB, SM, tbl, c, buf):
     a 2 with probability P_TWO, else a 4) of their greedy leaf values (``nt_leaf_value_staged``), summed
     in that order. A net compiled as its preset (4x6patt: its layout's marker names it) runs
     ``_preset_kernels.spawn_mean<id>``, which writes and prefetches the next spawn's afterstate indices
-    before it sums the previous one's (``buf``: 64 P + 16 int64 scratch): the same values to the last bit,
+    before it sums the previous one's (``buf``: 64 P + 16 uint64 scratch): the same values to the last bit,
     a 2-ply search about 1.3x faster than valuing the leaves one by one. The generic compiled path values
     them one by one (choosing among the preset kernels at run time would compile all four into it, which
     cost the warm-up minutes). Inside numba kernels only."""

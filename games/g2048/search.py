@@ -349,7 +349,7 @@ class NTupleExpectimax:
         self.cv = np.zeros(n, np.float64)
         self.stats = np.zeros(2, np.int64)  # chance nodes EXPANDED, CACHE_HITS
         # scratch: the 1-ply root's feature indices (32 P + 4), the last chance node's two spawns in flight
-        self.buf = np.zeros(64 * len(net.patterns) + 16, np.int64)
+        self.buf = np.zeros(64 * len(net.patterns) + 16, np.uint64)
         self._scores = np.zeros(4)
 
     def reset(self) -> None:
