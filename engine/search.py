@@ -23,13 +23,24 @@ from engine.game import CHANCE, TERMINAL, Game, Move, State, TdplayError
 Evaluator = Callable[[Sequence[State]], np.ndarray]
 
 
+_DEPTH_UNSET = -1   # Limits' depth when the caller gave none
+
+
 @dataclass(frozen=True)
 class Limits:
-    """Search limits; ``None`` means unlimited. Iterative deepening stops at whichever comes first."""
+    """Search limits; ``None`` means unlimited. Iterative deepening stops at whichever comes first.
 
-    depth: int | None = 1
+    A depth not given is 1 when neither ``nodes`` nor ``time`` is given either, and unlimited when one
+    is: ``Limits(time=0.1)`` deepens until its time is up, as a user who names only a time means (it
+    used to search one ply)."""
+
+    depth: int | None = _DEPTH_UNSET
     nodes: int | None = None
     time: float | None = None  # seconds
+
+    def __post_init__(self) -> None:
+        if self.depth == _DEPTH_UNSET:
+            object.__setattr__(self, "depth", None if self.nodes is not None or self.time is not None else 1)
 
 
 @dataclass

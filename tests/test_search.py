@@ -118,3 +118,14 @@ def test_expectimax_time_limit_returns_a_move():
     s = g.new_initial_state()
     r = Expectimax(g, zero_eval, Limits(depth=50, time=0.05)).search(s)
     assert r.move in g.legal_moves(s)
+
+
+def test_limits_depth_defaults_to_one_only_without_other_limits():
+    """A depth not given is 1 alone, unlimited beside a node or time limit; a given depth is kept."""
+    assert Limits().depth == 1
+    assert Limits(nodes=500).depth is None and Limits(time=0.1).depth is None
+    assert Limits(depth=3, time=0.1).depth == 3 and Limits(depth=None).depth is None
+    # a node limit alone deepens past one ply: tic-tac-toe's 9-ply tree fits in 10**6 nodes
+    g = TicTacToe()
+    r = AlphaBeta(g, zero_eval, Limits(nodes=10**6)).search(g.from_text("XX..O.... O"))
+    assert r.depth > 1 and r.move == 2
