@@ -13,7 +13,7 @@ import pytest
 from engine.game import TdplayError
 from engine.registry import load_agent, load_game
 from games.g2048 import tdl2048
-from games.g2048.versus_tdl2048 import side_by_side
+from games.g2048.versus_tdl2048 import side_by_side, training_side_by_side
 from games.g2048.model import load_model, save_model
 from games.g2048.ntuple import NTupleNet
 
@@ -143,3 +143,25 @@ def test_side_by_side_runs_both_and_reports_the_ratio(tmp_path, capsys):
     assert "summed: tdplay" in out and "fastest run: tdplay" in out
     with pytest.raises(TdplayError, match="not an executable"):
         side_by_side(npz, str(tmp_path / "missing"), 5, 1, 0, 1, [str(ours)])
+
+
+def test_training_side_by_side_counts_each_programs_moves(tmp_path, capsys):
+    """Stand-ins for both programs: TDL2048's block lines give its moves (ms x ops), tdplay's
+    metrics.csv its own (games per chunk x mean length); a games count TDL2048 cannot train is refused."""
+    fake = tmp_path / "tdl2048"
+    fake.write_text("#!/bin/sh\necho '001/002 500ms 1000000.00ops'\necho 'local:  avg=900 max=2000'\n"
+                    "echo '002/002 250ms 2000000.00ops'\n")
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    ours = tmp_path / "tdplay"
+    ours.write_text('#!/bin/sh\nwhile [ $# -gt 0 ]; do [ "$1" = --out ] && out=$2; shift; done\nmkdir -p "$out"\n'
+                    "printf 'games,seconds,games_per_s,mean_return,mean_length\\n1000,1,1,700,100.5\\n"
+                    "2000,2,1,900,200\\n' > \"$out/metrics.csv\"\n")
+    ours.chmod(ours.stat().st_mode | stat.S_IEXEC)
+    rows = training_side_by_side(str(fake), games=2000, seed=3, rounds=2, tdplay_argv=[str(ours)])
+    assert [r["seed"] for r in rows] == [3, 4]
+    assert all(r["tdl2048_moves"] == 500 * 1000 + 250 * 2000 for r in rows)
+    assert all(r["tdplay_moves"] == 1000 * 100.5 + 1000 * 200 and r["tdplay_last_score"] == 900 for r in rows)
+    out = capsys.readouterr().out
+    assert "TD(0) training of 4x6patt, 2,000 games" in out and "summed: tdplay" in out
+    with pytest.raises(TdplayError, match="multiple of 1000"):
+        training_side_by_side(str(fake), 1500, 0, 1, [str(ours)])

@@ -62,6 +62,7 @@ def cmd_bench(argv: list[str], services: Services) -> int:
                  "  tdplay bench 2048 --scores models/2048/model.npz --games 10000 --ply 1 --out runs/scores-1.jsonl\n"
                  "  tdplay bench 2048 --scores models/2048/model.npz --games 1000 --ply 2 --seed 1\n"
                  "  tdplay bench 2048 --scores runs/2048/model.npz --games 2000 --ply 1 --vs-tdl2048 build/tdl2048\n"
+                 "  tdplay bench 2048 --vs-tdl2048 build/tdl2048 --training --games 20000 --rounds 7\n"
                  "  tdplay bench 2048 --scores models/2048/model.npz --move-times --ply 5")
     ap.add_argument("--quick", action="store_true", help="a short run (a few seconds after compilation)")
     ap.add_argument("--patterns", default="4x6patt", help="n-tuple network for (b)-(d) (default 4x6patt)")
@@ -79,6 +80,8 @@ def cmd_bench(argv: list[str], services: Services) -> int:
     sg.add_argument("--workers", type=COUNT, default=1, help="processes playing chunks side by side")
     sg.add_argument("--vs-tdl2048", metavar="BINARY", help="with --scores: run TDL2048's BINARY on the same weights "
                     "and games count, alternating --rounds times, and print the CPU-time ratio of the whole processes")
+    sg.add_argument("--training", action="store_true", help="with --vs-tdl2048 (no --scores): train 4x6patt by "
+                    "TD(0), alpha 0.1, from scratch for --games games (a multiple of 1000) in both programs instead")
     sg.add_argument("--rounds", type=COUNT, default=3, help="rounds of --vs-tdl2048 (default 3)")
     sg.add_argument("--move-times", action="store_true", help="with --scores: time one search at --ply on every "
                     "--every-th board of a 1-ply and a 3-ply game (mean, 99th percentile, slowest) instead of playing")
@@ -93,9 +96,15 @@ def cmd_bench(argv: list[str], services: Services) -> int:
             depth_limits(args.limit, args.ply)
             move_times(args.scores, args.ply, args.limit, args.downgrade, args.seed, args.every)
             return 0
+        if args.training and (not args.vs_tdl2048 or args.scores):
+            raise TdplayError("--training goes with --vs-tdl2048 BINARY and without --scores")
+        if args.vs_tdl2048 and args.training:
+            from games.g2048.versus_tdl2048 import training_side_by_side
+            training_side_by_side(args.vs_tdl2048, args.games, args.seed, args.rounds, [sys.executable, "-m", "scripts.cli"])
+            return 0
         if args.vs_tdl2048:
             if not args.scores:
-                raise TdplayError("--vs-tdl2048 needs --scores MODEL")
+                raise TdplayError("--vs-tdl2048 needs --scores MODEL (or --training)")
             from games.g2048.versus_tdl2048 import side_by_side
             side_by_side(args.scores, args.vs_tdl2048, args.games, args.ply, args.seed, args.rounds,
                          [sys.executable, "-m", "scripts.cli"])

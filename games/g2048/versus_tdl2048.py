@@ -1,8 +1,13 @@
-"""The same n-tuple net in tdplay and in TDL2048, side by side: ``bench 2048 --scores MODEL --vs-tdl2048 BINARY``.
+"""tdplay and TDL2048 side by side on the same work, whole processes.
 
-Both programs play the same number of games at the same depth with the same weights (converted to
-TDL2048's ``.w`` format by ``games.g2048.tdl2048``); each figure is the CPU time of the whole
-process, start-up and model loading included, because that is what a user pays.
+- ``bench 2048 --scores MODEL --vs-tdl2048 BINARY``: both programs play the same number of games at the
+  same depth with the same weights (converted to TDL2048's ``.w`` format by ``games.g2048.tdl2048``).
+- ``bench 2048 --vs-tdl2048 BINARY --training``: both train the same net (4x6patt, TD(0), alpha 0.1)
+  from scratch for the same number of games: ``tdplay train 2048`` against TDL2048's ``-t``.
+
+Each figure is the CPU time of the whole process, start-up, loading and saving included, because that
+is what a user pays; the two programs' games differ (their random generators do), so the moves each
+played are counted and the ratio is given per move too.
 """
 from __future__ import annotations
 
@@ -89,26 +94,108 @@ def side_by_side(model: str, binary: str, games: int, ply: int, seed: int, round
             row = {"round": r + 1, "seed": s, "tdplay_cpu_s": ours_cpu, "tdl2048_cpu_s": theirs_cpu,
                    "tdplay_average": _tdplay_average(ours_out), "tdl2048_average": _tdl2048_average(theirs_out),
                    "tdplay_moves": _tdplay_moves(ours_out), "tdl2048_moves": _tdl2048_moves(theirs_out)}
-            row["per_move"] = (ours_cpu / max(row["tdplay_moves"], 1)) / max(theirs_cpu / max(row["tdl2048_moves"], 1), 1e-12)
+            row["per_move"] = _per_move(row)
             rows.append(row)
-            print(f"round {r + 1} (seed {s}): tdplay {ours_cpu:.2f} CPU s, {row['tdplay_moves']:,} moves, average "
-                  f"{row['tdplay_average']:,.0f}; TDL2048 {theirs_cpu:.2f} CPU s, {row['tdl2048_moves']:,} moves, average "
-                  f"{row['tdl2048_average']:,.0f}; tdplay takes x{ours_cpu / max(theirs_cpu, 1e-9):.2f} the CPU, "
-                  f"x{row['per_move']:.2f} per move", file=f, flush=True)
-        import statistics
-        ratios = sorted(r["tdplay_cpu_s"] / max(r["tdl2048_cpu_s"], 1e-9) for r in rows)
-        per_move = sorted(r["per_move"] for r in rows)
-        print(f"{games} games at {ply}-ply, {rounds} rounds: tdplay takes x{statistics.median(ratios):.2f} "
-              f"TDL2048's CPU time (median; range x{ratios[0]:.2f}-x{ratios[-1]:.2f}), x{statistics.median(per_move):.2f} "
-              f"per move played (x{per_move[0]:.2f}-x{per_move[-1]:.2f}: the two programs' games differ after a "
-              f"while, and with them their lengths); whole processes, the same weights", file=f)
-        ours_all = [r["tdplay_cpu_s"] for r in rows]
-        theirs_all = [r["tdl2048_cpu_s"] for r in rows]
-        # a machine whose speed swings between runs moves the median; the sums and each side's fastest
-        # run say what the swings hide
-        print(f"summed: tdplay {sum(ours_all):.2f} CPU s, TDL2048 {sum(theirs_all):.2f} (x{sum(ours_all) / max(sum(theirs_all), 1e-9):.2f}); "
-              f"fastest run: tdplay {min(ours_all):.2f} s, TDL2048 {min(theirs_all):.2f} s "
-              f"(x{min(ours_all) / max(min(theirs_all), 1e-9):.2f})", file=f)
+            print(_round_line(row, f", average {row['tdplay_average']:,.0f}", f", average {row['tdl2048_average']:,.0f}"),
+                  file=f, flush=True)
+        _summary(rows, f"{games} games at {ply}-ply, {rounds} rounds", "the same weights", f)
+        return rows
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _round_line(row: dict[str, float], extra_ours: str = "", extra_theirs: str = "") -> str:
+    ours, theirs = row["tdplay_cpu_s"], row["tdl2048_cpu_s"]
+    return (f"round {row['round']} (seed {row['seed']}): tdplay {ours:.2f} CPU s, {row['tdplay_moves']:,} moves"
+            f"{extra_ours}; TDL2048 {theirs:.2f} CPU s, {row['tdl2048_moves']:,} moves{extra_theirs}; tdplay takes "
+            f"x{ours / max(theirs, 1e-9):.2f} the CPU, x{row['per_move']:.2f} per move")
+
+
+def _per_move(row: dict[str, float]) -> float:
+    return (row["tdplay_cpu_s"] / max(row["tdplay_moves"], 1)) / max(row["tdl2048_cpu_s"] / max(row["tdl2048_moves"], 1), 1e-12)
+
+
+def _summary(rows: list[dict[str, float]], what: str, same: str, f) -> None:
+    """The median ratio (and per move), then the summed ratio and each program's fastest run: a machine
+    whose speed swings between runs moves the median, and the sums and fastest runs say what it hides."""
+    import statistics
+    ratios = sorted(r["tdplay_cpu_s"] / max(r["tdl2048_cpu_s"], 1e-9) for r in rows)
+    per_move = sorted(r["per_move"] for r in rows)
+    print(f"{what}: tdplay takes x{statistics.median(ratios):.2f} "
+          f"TDL2048's CPU time (median; range x{ratios[0]:.2f}-x{ratios[-1]:.2f}), x{statistics.median(per_move):.2f} "
+          f"per move played (x{per_move[0]:.2f}-x{per_move[-1]:.2f}: the two programs' games differ after a "
+          f"while, and with them their lengths); whole processes, {same}", file=f)
+    ours_all = [r["tdplay_cpu_s"] for r in rows]
+    theirs_all = [r["tdl2048_cpu_s"] for r in rows]
+    print(f"summed: tdplay {sum(ours_all):.2f} CPU s, TDL2048 {sum(theirs_all):.2f} (x{sum(ours_all) / max(sum(theirs_all), 1e-9):.2f}); "
+          f"fastest run: tdplay {min(ours_all):.2f} s, TDL2048 {min(theirs_all):.2f} s "
+          f"(x{min(ours_all) / max(min(theirs_all), 1e-9):.2f})", file=f)
+
+
+def _tdl2048_training_moves(out: str) -> int:
+    """The moves of a TDL2048 training run: each block's line ``NNN/NNN  MSms  OPSops`` (moves a second)."""
+    import re
+    blocks = re.findall(r"^\d+/\d+\s+(\d+)ms\s+([\d.]+)ops", out, flags=re.M)
+    if not blocks:
+        raise TdplayError("TDL2048 printed no training block lines ('NNN/NNN ..ms ..ops'); is it TDL2048's binary?")
+    return int(round(sum(int(ms) * float(ops) / 1000.0 for ms, ops in blocks)))
+
+
+def _tdplay_training_moves(folder: str) -> tuple[int, float]:
+    """(moves played, the last chunk's mean score) of a ``tdplay train 2048`` run, from its metrics.csv."""
+    import csv
+    path = os.path.join(folder, "metrics.csv")
+    if not os.path.isfile(path):
+        raise TdplayError(f"tdplay wrote no {path}")
+    moves, done, last = 0.0, 0, float("nan")
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            games = int(row["games"])
+            moves += (games - done) * float(row["mean_length"])
+            done, last = games, float(row["mean_return"])
+    return int(round(moves)), last
+
+
+def training_side_by_side(binary: str, games: int, seed: int, rounds: int, tdplay_argv: list[str],
+                          out=None) -> list[dict[str, float]]:
+    """Train 4x6patt by TD(0) with alpha 0.1 from scratch for ``games`` games in tdplay (``train 2048
+    --eval-every 0 --no-plot``: no evaluation games, no plot, which TDL2048 does not do either) and in
+    TDL2048 (``-n 4x6patt -a 0.1 -t GAMES/1000``), alternating ``rounds`` times; each writes its net,
+    as a user's run does. Returns one row per round; prints each as it comes."""
+    import shutil
+    import sys
+    import tempfile
+    f = out or sys.stdout
+    if games % 1000:
+        raise TdplayError(f"--games {games}: TDL2048 trains in thousands of games; give a multiple of 1000")
+    if shutil.which(binary) is None and not os.access(binary, os.X_OK):
+        raise TdplayError(f"{binary!r} is not an executable (build TDL2048 and give its binary)")
+    folder = tempfile.mkdtemp(prefix="tdplay-tdl2048-train-")
+    train = tdplay_argv + ["train", "2048", "--set", "patterns=4x6patt", "--set", "alpha=0.1", "--eval-every", "0",
+                           "--no-plot"]
+    try:
+        # compile or load the kernels once, outside the timing (a user's later runs find them cached)
+        _run_measured(train + ["--games", "1000", "--seed", str(seed), "--out", os.path.join(folder, "first")])
+        rows = []
+        for r in range(rounds):
+            s = seed + r
+            ours_dir = os.path.join(folder, f"tdplay-{r}")
+            ours_cpu, _ = _run_measured(train + ["--games", str(games), "--seed", str(s), "--out", ours_dir])
+            theirs_cpu, theirs_out = _run_measured([binary, "-n", "4x6patt", "-a", "0.1", "-t", str(games // 1000),
+                                                    "-s", str(s), "-o", os.path.join(folder, f"tdl2048-{r}.w")])
+            ours_moves, ours_score = _tdplay_training_moves(ours_dir)
+            row = {"round": r + 1, "seed": s, "tdplay_cpu_s": ours_cpu, "tdl2048_cpu_s": theirs_cpu,
+                   "tdplay_moves": ours_moves, "tdl2048_moves": _tdl2048_training_moves(theirs_out),
+                   "tdplay_last_score": ours_score}
+            row["per_move"] = _per_move(row)
+            rows.append(row)
+            print(_round_line(row, f", last 1,000 games' mean score {ours_score:,.0f}"), file=f, flush=True)
+            shutil.rmtree(ours_dir, ignore_errors=True)
+            for name in os.listdir(folder):
+                if name.endswith(".w"):
+                    os.remove(os.path.join(folder, name))
+        _summary(rows, f"TD(0) training of 4x6patt, {games:,} games from scratch, {rounds} rounds",
+                 "each writing its net", f)
         return rows
     finally:
         shutil.rmtree(folder, ignore_errors=True)
