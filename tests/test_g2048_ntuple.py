@@ -81,8 +81,10 @@ def test_update_scatter_matches_python(boards):
         net.update(b, delta, alpha)
         after = net.value(b)
         assert np.allclose(net.weights, w, atol=1e-4)
-    # one update moves V(b) by alpha*delta when b's features are distinct
-    assert after - before == pytest.approx(0.35, abs=0.2)
+        # one update moves V(b) by alpha*delta when b's features are distinct; a symmetric board repeats
+        # some, and a weight seen c times moves V by c times its step, c times over
+        counts = np.unique(np.asarray(net.reference_indices(b)), return_counts=True)[1]
+        assert after - before == pytest.approx(alpha * delta / net.num_features * float((counts ** 2).sum()), rel=1e-3)
 
 
 def test_learner_protocol_and_training_improves():

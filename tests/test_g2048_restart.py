@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numba import njit
 
 from engine.game import TdplayError
 from games.g2048 import kernels as B
@@ -15,10 +14,6 @@ from training.trainer import SelfPlayTrainer, TrainConfig
 
 PATS = "0123 0145"   # two short tuples: a small table, every path of the generic kernel
 
-
-@njit
-def _seed_numba(s):
-    np.random.seed(s)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -92,14 +87,14 @@ class Reference:
         return idx, abs(target - v)
 
     def play(self, n: int, seed: int) -> dict:
-        _seed_numba(seed)
+        st = B.rng_state(seed)
         res = {k: [] for k in ("scores", "lengths", "starts", "prefix_moves", "prefix_scores")}
         err = 0.0
         for _ in range(n):
             if self.pending:
                 b, score0, moves0 = self.pending
             else:
-                b, score0, moves0 = int(B.new_board()), 0, 0
+                b, score0, moves0 = int(B.new_board(st)), 0, 0
             res["starts"].append(b)
             res["prefix_moves"].append(moves0)
             res["prefix_scores"].append(score0)
@@ -120,7 +115,7 @@ class Reference:
                 rewards.append(best[1])
                 before.append(score)
                 score += best[1]
-                b = int(B.spawn(np.uint64(best[0])))
+                b = int(B.spawn(np.uint64(best[0]), st))
             ret = 0.0
             for t in range(len(afters) - 1, -1, -1):
                 idx, e = self.update(afters[t], ret)

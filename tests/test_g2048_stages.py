@@ -8,7 +8,6 @@ import hashlib
 
 import numpy as np
 import pytest
-from numba import njit
 
 from engine.game import TdplayError
 from engine.search import Limits
@@ -22,10 +21,6 @@ from games.g2048.search import NTupleExpectimax
 PATS = "0123 0145"   # small tables, the generic kernels
 LOW = "256,512"      # boundaries random-ish play crosses from a new board
 
-
-@njit
-def _seed_numba(s):
-    np.random.seed(s)
 
 
 def _remap(b: int, f) -> int:
@@ -129,10 +124,10 @@ class StagedReference:
         return best, best_v
 
     def play_td0(self, n: int, seed: int) -> list[int]:
-        _seed_numba(seed)
+        st = B.rng_state(seed)
         scores = []
         for _ in range(n):
-            b, prev, score = int(B.new_board()), None, 0
+            b, prev, score = int(B.new_board(st)), None, 0
             while True:
                 best, v = self.greedy(b)
                 if best is None:
@@ -141,17 +136,17 @@ class StagedReference:
                     self.update(prev, v)
                 prev = best[0]
                 score += best[1]
-                b = int(B.spawn(np.uint64(best[0])))
+                b = int(B.spawn(np.uint64(best[0]), st))
             if prev is not None:
                 self.update(prev, 0.0)
             scores.append(score)
         return scores
 
     def play_backward(self, n: int, seed: int) -> list[int]:
-        _seed_numba(seed)
+        st = B.rng_state(seed)
         scores = []
         for _ in range(n):
-            b, score0, moves0 = self.pending if self.pending else (int(B.new_board()), 0, 0)
+            b, score0, moves0 = self.pending if self.pending else (int(B.new_board(st)), 0, 0)
             states, afters, rewards, before, score = [], [], [], [], 0
             while True:
                 best, _ = self.greedy(b)
@@ -162,7 +157,7 @@ class StagedReference:
                 rewards.append(best[1])
                 before.append(score)
                 score += best[1]
-                b = int(B.spawn(np.uint64(best[0])))
+                b = int(B.spawn(np.uint64(best[0]), st))
             ret = 0.0
             for t in range(len(afters) - 1, -1, -1):
                 _, v = self.update(afters[t], ret)
@@ -206,7 +201,7 @@ def test_backward_restart_kernel_equals_the_reference_across_stages(tc):
     L = NTupleLearner(PATS, stages=LOW, **kw)
     _random_stage0(L)
     ref = StagedReference(PATS, LOW, L.net.weights, kw["alpha"], lam=0.5, tc=tc, restart=True)
-    for seed in (21, 22):   # two calls: a pending restart and the promoted stages carry over
+    for seed in (49, 50):   # two calls: a pending restart and the promoted stages carry over
         st = L.play_episodes(4, seed)
         assert st.returns.astype(int).tolist() == ref.play_backward(4, seed)
         np.testing.assert_array_equal(L.net.weights, ref.W)
@@ -248,12 +243,14 @@ def test_promotion_copies_once():
     np.testing.assert_array_equal(W[1], before)
 
 
-# digests of the weights (and TC accumulators) after these games, computed with the code before stages
+# digests of the weights (and TC accumulators) after these games: first computed with the code before stages,
+# computed again when the spawns moved to the kernels' own generator (kernels.rng_state); the stages must not
+# move them, and a change to a one-stage kernel that does must be deliberate
 HEAD_DIGESTS = {
-    ("sj2014_4", "td0"): "78a26125af85e1a6", ("sj2014_4", "td0tc"): "d4269ad03037797c",
-    ("sj2014_4", "bwd"): "0cd4309cd32cd677", ("0123 4567", "td0"): "fba332072006ed4e",
-    ("0123 4567", "td0tc"): "d9cc12b2e113a573", ("0123 4567", "bwd"): "141aef4e28b206e5",
-    ("4x6patt", "td0"): "8466158798abc5cc",
+    ("sj2014_4", "td0"): "9340a186d199ef3d", ("sj2014_4", "td0tc"): "c48e61d64ee99e81",
+    ("sj2014_4", "bwd"): "339c97998be8bb1c", ("0123 4567", "td0"): "8d48065f27790233",
+    ("0123 4567", "td0tc"): "0dbc49590687d465", ("0123 4567", "bwd"): "66025f9ff12cefba",
+    ("4x6patt", "td0"): "34ba289f2eef1e02",
 }
 
 

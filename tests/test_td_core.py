@@ -257,11 +257,6 @@ def test_checkers_td_update_is_offline_td_lambda():
 
 
 # ---- 2048: TD(0), forward truncated λ-return, backward TD(λ), each with and without TC --------
-@njit
-def _seed_numba(seed):
-    np.random.seed(seed)
-
-
 def _net(patterns):
     from games.g2048.ntuple import NTupleNet
     return NTupleNet(patterns)
@@ -291,7 +286,7 @@ def _features(L, a, F):
 def _reference_2048(patterns, games, seed, alpha, lam, horizon, tc, backward):
     """Self-play driven from Python with the game's move, spawn and value kernels; every update is a
     training.td_core primitive. Returns (weights, scores)."""
-    from games.g2048.kernels import new_board, spawn
+    from games.g2048.kernels import new_board, rng_state, spawn
     net = _net(patterns)
     W, L = net.kernel_args()
     E, A = np.zeros_like(W), np.zeros_like(W)
@@ -304,10 +299,10 @@ def _reference_2048(patterns, games, seed, alpha, lam, horizon, tc, backward):
         else:
             sparse_td_step(W, idx, 0, F, target, beta)
 
-    _seed_numba(seed)
+    st = rng_state(seed)
     scores = []
     for _ in range(games):
-        b, score = new_board(), 0
+        b, score = new_board(st), 0
         window = []           # forward λ: (features, reward into it, V when chosen)
         episode = []          # backward: (features, reward into it)
         prev = None
@@ -331,7 +326,7 @@ def _reference_2048(patterns, games, seed, alpha, lam, horizon, tc, backward):
                     step(window[0][0], lambda_return(rs, vs, lam, vs[-1]))
                     window.pop(0)
             score += r
-            b = spawn(a)
+            b = spawn(a, st)
         if backward and episode:
             backward_lambda_episode(W, E, A, np.array([e[0] for e in episode]),
                                     np.array([e[1] for e in episode]), lam, beta, tc)

@@ -17,7 +17,8 @@ import numpy as np
 from numba import njit
 
 from games.g2048._prefetch import prefetch, table
-from games.g2048.kernels import P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose
+from games.g2048.kernels import (P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, rng_state, spawn,
+                                 stage_of, transpose)
 
 _U15 = np.uint64(15)
 _ILLEGAL = np.uint64(0xFFFFFFFFFFFFFFFF)  # a move that changes nothing
@@ -306,7 +307,7 @@ def spawn_mean1(W, SB, SM, tbl, c, buf):
 
 @njit(cache=True, nogil=True)
 def td0_1(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
-    np.random.seed(seed)
+    st = rng_state(seed)
     buf = np.empty(32 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
@@ -314,7 +315,7 @@ def td0_1(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -332,7 +333,7 @@ def td0_1(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             err += learn_at1(W, buf, po, 32, 0.0, scale)
             nupd += 1
@@ -632,7 +633,7 @@ def leaf_value2(W, SB, SM, tbl, b):
 
 @njit(cache=True, nogil=True)
 def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
-    np.random.seed(seed)
+    st = rng_state(seed)
     buf = np.empty(64 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
@@ -640,7 +641,7 @@ def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -658,7 +659,7 @@ def td0_2(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             err += learn_at2(W, buf, po, 64, 0.0, scale)
             nupd += 1
@@ -890,7 +891,7 @@ def leaf_value3(W, SB, SM, tbl, b):
 
 @njit(cache=True, nogil=True)
 def td0_3(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
-    np.random.seed(seed)
+    st = rng_state(seed)
     buf = np.empty(32 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
@@ -898,7 +899,7 @@ def td0_3(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -916,7 +917,7 @@ def td0_3(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             err += learn_at3(W, buf, po, 32, 0.0, scale)
             nupd += 1
@@ -1165,7 +1166,7 @@ def leaf_value4(W, SB, SM, tbl, b):
 
 @njit(cache=True, nogil=True)
 def td0_4(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
-    np.random.seed(seed)
+    st = rng_state(seed)
     buf = np.empty(40 * 8, np.uint64)
     afters = np.zeros(4, np.uint64)
     rews = np.zeros(4, np.int64)
@@ -1173,7 +1174,7 @@ def td0_4(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -1191,7 +1192,7 @@ def td0_4(W, L, tbl, n, seed, alpha, scores, lengths, maxexp):
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             err += learn_at4(W, buf, po, 40, 0.0, scale)
             nupd += 1

@@ -23,8 +23,17 @@ Kernels
     The row tables hold, for all 65,536 rows, the row after a left and a right slide and the reward of
     each; columns are handled by transposing the board. All kernels take the tables ``tbl`` (shape
     ``(4, 65536)``, uint64: left row, right row, left reward, right reward) as an argument, so compiled
-    code never freezes a global array. Spawns use numba's ``np.random`` (seed it inside a kernel with
-    ``np.random.seed``).
+    code never freezes a global array.
+
+Random numbers
+    Spawns (and the random player's moves) draw from the kernels' own generator, whose state is a
+    one-element uint64 array made by ``rng_state(seed)`` and handed to ``new_board``/``spawn``: splitmix64
+    (Steele, Lea & Flood 2014; 64-bit state, passes BigCrush), one draw a spawn. Its high 32 bits pick the
+    empty cell by a multiply-shift (``(hi * n) >> 32``: every cell within 2**-32 of 1/n), its low 32 bits
+    the tile (a 2 when below ``round(0.9 * 2**32)``). Numba's ``np.random`` took two MT19937 draws a spawn
+    through calls it does not inline: 3-4% of a training kernel, 5-8% with the rest of the spawn. Every
+    kernel seeds its own state from its ``seed`` argument, so a run's games depend on the seed only, and
+    two threads (``workers=2``) never share one.
 """
 from __future__ import annotations
 
@@ -38,6 +47,11 @@ P_TWO = 0.9  # probability that a spawned tile is a 2 (exponent 1); otherwise a 
 
 _U0 = np.uint64(0)
 _U4 = np.uint64(4)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_LOW32 = np.uint64(0xFFFFFFFF)
+_TWO_BELOW = np.uint64(round(P_TWO * 2 ** 32))   # a spawn is a 2 when the low 32 bits are below this
 _U15 = np.uint64(15)
 _U16 = np.uint64(16)
 _ROW = np.uint64(0xFFFF)
@@ -228,19 +242,49 @@ def place(b, k, e):
 
 
 @njit(cache=True, inline="always")
-def spawn(b):
-    """Spawn a tile with numba's np.random: a uniform empty cell, a 2 w.p. 0.9, else a 4."""
+def _mix(z):
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def rng_state(seed):
+    """A fresh generator state for ``seed`` (see the module docstring): a one-element uint64 array."""
+    st = np.empty(1, np.uint64)
+    st[0] = _mix(np.uint64(seed) + _GOLDEN)
+    return st
+
+
+@njit(cache=True, inline="always")
+def rng_next(st):
+    """The next 64 random bits of state ``st`` (splitmix64), advancing it."""
+    s = st[0] + _GOLDEN
+    st[0] = s
+    return _mix(s)
+
+
+@njit(cache=True, inline="always")
+def rng_below(st, n):
+    """A uniform integer in [0, n) (n < 2**32) from one draw: (high 32 bits * n) >> 32."""
+    return np.int64(((rng_next(st) >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+
+
+@njit(cache=True, inline="always")
+def spawn(b, st):
+    """Spawn a tile from generator state ``st``: a uniform empty cell, a 2 w.p. 0.9, else a 4."""
     n = count_empty(b)
     if n == 0:
         return b
-    k = np.random.randint(0, n)
-    e = 1 if np.random.random() < P_TWO else 2
+    z = rng_next(st)
+    k = np.int64(((z >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+    e = 1 if (z & _LOW32) < _TWO_BELOW else 2
     return place(b, k, e)
 
 
 @njit(cache=True)
-def new_board():
-    return spawn(spawn(_U0))
+def new_board(st):
+    return spawn(spawn(_U0, st), st)
 
 
 @njit(cache=True)
@@ -255,44 +299,44 @@ def move_many(boards, dirs, tbl, out_after, out_reward):
 @njit(cache=True)
 def random_games_kernel(n, seed, tbl):
     """Play ``n`` uniformly random games; return (total moves, sum of scores). Bench of the raw kernels."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     moves = 0
     total = 0
     for _ in range(n):
-        b = new_board()
+        b = new_board(st)
         while True:
             m = legal_mask(b, tbl)
             if m == 0:
                 break
-            k = np.random.randint(0, 4)
+            k = rng_below(st, 4)
             while not (m >> k) & 1:
                 k = (k + 1) & 3
             a, r = move(b, k, tbl)
             total += r
             moves += 1
-            b = spawn(a)
+            b = spawn(a, st)
     return moves, total
 
 
 @njit(cache=True)
 def random_boards_kernel(n, seed, tbl):
     """``n`` boards visited by random play (decision nodes), for tests and benches."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     out = np.zeros(n, np.uint64)
     i = 0
     while i < n:
-        b = new_board()
+        b = new_board(st)
         while i < n:
             out[i] = b
             i += 1
             m = legal_mask(b, tbl)
             if m == 0:
                 break
-            k = np.random.randint(0, 4)
+            k = rng_below(st, 4)
             while not (m >> k) & 1:
                 k = (k + 1) & 3
             a, _ = move(b, k, tbl)
-            b = spawn(a)
+            b = spawn(a, st)
     return out
 
 

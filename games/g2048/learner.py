@@ -57,8 +57,8 @@ Every episode runs inside one numba kernel that plays greedily — the move maxi
   copy. TD(0) and backward TD(lambda) (restarts included) take stages; the forward lambda-return and
   ``workers=2`` do not. Without ``stages`` nothing changes: the one-stage kernels run as before.
 
-``play_episodes(n, seed)`` seeds numba's generator with ``seed`` inside the kernel, so the results
-depend only on the weights, the traces and the seed. ``workers=2`` runs the chunk on two threads
+``play_episodes(n, seed)`` seeds the kernels' spawn generator (``kernels.rng_state``) with ``seed``, so
+the results depend only on the weights, the traces and the seed. ``workers=2`` runs the chunk on two threads
 sharing one weight table without locks (Hogwild!); the updates then race, so that mode is *not*
 deterministic — use it for speed, not for reproducible runs.
 """
@@ -73,7 +73,7 @@ from numba import njit
 
 from engine.game import TdplayError
 from engine.learner import EpisodeStats
-from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, spawn, stage_of, transpose
+from games.g2048.kernels import TABLES, _rows, max_exp, move, new_board, rng_state, spawn, stage_of, transpose
 from games.g2048 import _preset_kernels as _pk
 from games.g2048._prefetch import prefetch
 from games.g2048.ntuple import (NTupleNet, nt_indices, nt_indices_at, nt_value, nt_value_at, parse_stages, preset_id,
@@ -197,7 +197,7 @@ def _learn_tc_at(W, E, A, idx, o, F, target, scale):
 @njit(cache=True, nogil=True)
 def _td0_loop(cand, learn, W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxexp):
     """The TD(0) kernel body, compiled once per (candidates, learn) pair so the presets run with constants."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     P = L[3].shape[0]
     F = 8 * P
     buf = np.empty(8 * F, np.uint64)    # unsigned indices: no negative-index fix-up (ntuple._index_expr)
@@ -207,7 +207,7 @@ def _td0_loop(cand, learn, W, E, A, L, tbl, n, seed, alpha, use_tc, scores, leng
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -228,7 +228,7 @@ def _td0_loop(cand, learn, W, E, A, L, tbl, n, seed, alpha, use_tc, scores, leng
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             if use_tc:
                 err += _learn_tc_at(W, E, A, buf, po, F, 0.0, scale)
@@ -277,13 +277,13 @@ def _td0_generic(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxex
 def train_td0_reference_kernel(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxexp):
     """The plain TD(0) kernel (phase 1): greedy by ``nt_value``, update through ``nt_indices``. Kept as the
     slow reference the optimised ``train_td0_kernel`` is tested against, and for the bench's before/after."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     idx = np.empty(8 * L[3].shape[0], np.int64)
     scale = alpha / idx.shape[0]
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         prev = b
@@ -299,7 +299,7 @@ def train_td0_reference_kernel(W, E, A, L, tbl, n, seed, alpha, use_tc, scores, 
             have_prev = True
             score += r
             steps += 1
-            b = spawn(a)
+            b = spawn(a, st)
         if have_prev:
             err += _learn(W, E, A, L, idx, prev, 0.0, scale, use_tc)
             nupd += 1
@@ -324,7 +324,7 @@ def _lambda_return(rs, vs, start, m, cap, lam, terminal):
 @njit(cache=True, nogil=True)
 def train_lambda_kernel(W, E, A, L, tbl, n, seed, alpha, lam, horizon, use_tc,
                         scores, lengths, maxexp):
-    np.random.seed(seed)
+    st = rng_state(seed)
     idx = np.empty(8 * L[3].shape[0], np.int64)
     scale = alpha / idx.shape[0]
     cap = horizon + 1
@@ -334,7 +334,7 @@ def train_lambda_kernel(W, E, A, L, tbl, n, seed, alpha, lam, horizon, use_tc,
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         head = 0   # ring slot of the oldest afterstate in the window
@@ -356,7 +356,7 @@ def train_lambda_kernel(W, E, A, L, tbl, n, seed, alpha, lam, horizon, use_tc,
                 cnt -= 1
             score += r
             steps += 1
-            b = spawn(a)
+            b = spawn(a, st)
         while cnt > 0:
             target = _lambda_return(rs, vs, head, cnt - 1, cap, lam, True)
             err += _learn(W, E, A, L, idx, bs[head], target, scale, use_tc)
@@ -402,7 +402,7 @@ def _backward_loop(cand, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, 
     out (across calls). Per episode ``g``: ``scores[g]`` the whole-game score (prefix included),
     ``lengths[g]`` the moves this episode played, ``starts[g]`` its first board, ``pscores[g]`` /
     ``pmoves[g]`` the score and moves of the restarted prefix (0 for a new game)."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     P = L[3].shape[0]
     F = 8 * P
     buf = np.empty(4 * F, np.uint64)
@@ -422,7 +422,7 @@ def _backward_loop(cand, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, 
             score0 = rst_i[1]
             moves0 = rst_i[2]
         else:
-            b = new_board()
+            b = new_board(st)
             score0 = 0
             moves0 = 0
         starts[g] = b
@@ -445,7 +445,7 @@ def _backward_loop(cand, W, E, A, L, tbl, n, seed, alpha, lam, use_tc, restart, 
             cum[T] = score
             score += rews[j]
             T += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if T > 0:
             o = 0
             nt_indices_at(L, aft[T - 1], ib, 0)
@@ -549,7 +549,7 @@ def _candidates_staged(W, ready, SB, L, tbl, b, buf, base, afters, rews, stg):
 @njit(cache=True, nogil=True)
 def train_td0_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, use_tc, scores, lengths, maxexp):
     """``_td0_loop`` on a multi-stage net: the previous afterstate learns on its own stage's tables."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     P = L[3].shape[0]
     F = 8 * P
     buf = np.empty(8 * F, np.uint64)
@@ -560,7 +560,7 @@ def train_td0_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, use_tc, 
     err = 0.0
     nupd = 0
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         have_prev = False
@@ -580,7 +580,7 @@ def train_td0_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, use_tc, 
             have_prev = True
             score += rews[j]
             steps += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         if have_prev:
             err += _learn_staged(W, E, A, ready, ps, buf, po, F, 0.0, scale, use_tc)
             nupd += 1
@@ -595,7 +595,7 @@ def train_backward_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, lam
                                  rst_i, rst_b, scores, lengths, maxexp, starts, pscores, pmoves):
     """``_backward_loop`` on a multi-stage net: the afterstates are chosen on their stages' tables, and
     each learns on (and the return reads) its own stage's tables, promoted at its first update."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     P = L[3].shape[0]
     F = 8 * P
     buf = np.empty(4 * F, np.uint64)
@@ -616,7 +616,7 @@ def train_backward_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, lam
             score0 = rst_i[1]
             moves0 = rst_i[2]
         else:
-            b = new_board()
+            b = new_board(st)
             score0 = 0
             moves0 = 0
         starts[g] = b
@@ -639,7 +639,7 @@ def train_backward_staged_kernel(W, E, A, ready, SB, L, tbl, n, seed, alpha, lam
             cum[T] = score
             score += rews[j]
             T += 1
-            b = spawn(afters[j])
+            b = spawn(afters[j], st)
         ret = 0.0
         for t in range(T - 1, -1, -1):
             s = stage_of(SB, aft[t])

@@ -227,7 +227,7 @@ def _index_expr(p, base):
 # td0_<id>: games.g2048.learner's TD(0) loop (``_td0_loop`` without TC) with the preset's steps inlined.
 # A deliberate copy: with its sizes as literals it trains 4x6patt at 2.0 M moves/s on an idle core, where
 # ``_td0_loop`` on the same preset steps gives the same weights at 1.8 M/s.
-_TD0_TEMPLATE = """np.random.seed(seed)
+_TD0_TEMPLATE = """st = rng_state(seed)
 buf = np.empty({F} * 8, np.uint64)
 afters = np.zeros(4, np.uint64)
 rews = np.zeros(4, np.int64)
@@ -235,7 +235,7 @@ scale = alpha / {F}
 err = 0.0
 nupd = 0
 for g in range(n):
-    b = new_board()
+    b = new_board(st)
     score = 0
     steps = 0
     have_prev = False
@@ -253,7 +253,7 @@ for g in range(n):
         have_prev = True
         score += rews[j]
         steps += 1
-        b = spawn(afters[j])
+        b = spawn(afters[j], st)
     if have_prev:
         err += learn_at{pid}(W, buf, po, {F}, 0.0, scale)
         nupd += 1
@@ -282,7 +282,7 @@ def generate_preset_kernels() -> str:
            'table, or a multi-stage net\'s (tables, size) with SB, SM."""',
            "import numpy as np", "from numba import njit", "",
            "from games.g2048._prefetch import prefetch, table",
-           "from games.g2048.kernels import P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, spawn, stage_of, transpose",
+           "from games.g2048.kernels import (P_TWO, _rows, max_exp, mirror_cols, mirror_rows, new_board, rng_state, spawn,\n                                 stage_of, transpose)",
            "", "_U15 = np.uint64(15)", "_ILLEGAL = np.uint64(0xFFFFFFFFFFFFFFFF)  # a move that changes nothing", ""]
     syms = ["b", "h", "v", "hv", "tb", "th", "tv", "thv"]
     prologue = ["    h = mirror_cols(b)", "    v = mirror_rows(b)", "    hv = mirror_rows(h)",

@@ -37,7 +37,7 @@ from numba import njit
 
 from engine.game import TdplayError
 from engine.search import Limits, SearchResult
-from games.g2048.kernels import TABLES, max_exp, move, new_board, spawn
+from games.g2048.kernels import TABLES, max_exp, move, new_board, rng_state, spawn
 from games.g2048.ntuple import NTupleNet, nt_best_move, nt_best_move_staged
 
 MAX_PLY = 6
@@ -222,11 +222,11 @@ def search_root_staged(W, L, SB, SM, tbl, b, limit, down, ck, cl, cv, shift, sta
 def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv, shift, stats, buf,
                              scores_out, moves_out, maxexp_out):
     """``play_games_kernel`` on a multi-stage net."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     sc = np.zeros(4)
     greedy = down <= 0 and limit.max() <= 1
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         if greedy:
@@ -236,7 +236,7 @@ def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv
                     break
                 score += r
                 steps += 1
-                b = spawn(a)
+                b = spawn(a, st)
         else:
             while True:
                 d = search_root_staged(W, L, SB, SM, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
@@ -245,7 +245,7 @@ def play_games_staged_kernel(W, L, SB, SM, tbl, n, seed, limit, down, ck, cl, cv
                 a, r = move(b, d, tbl)
                 score += r
                 steps += 1
-                b = spawn(a)
+                b = spawn(a, st)
         scores_out[g] = score
         moves_out[g] = steps
         maxexp_out[g] = max_exp(b)
@@ -257,11 +257,11 @@ def play_games_kernel(W, L, tbl, n, seed, limit, down, ck, cl, cv, shift, stats,
     """Play ``n`` games with ``search_root`` (bench / evaluation); the cache persists across them. A greedy
     run (1 ply everywhere, no downgrading) has a loop of its own around the root's greedy decision: inside
     the general loop the same decision ran about 1.5x slower (the deeper search's code around it)."""
-    np.random.seed(seed)
+    st = rng_state(seed)
     sc = np.zeros(4)
     greedy = down <= 0 and limit.max() <= 1
     for g in range(n):
-        b = new_board()
+        b = new_board(st)
         score = 0
         steps = 0
         if greedy:
@@ -271,7 +271,7 @@ def play_games_kernel(W, L, tbl, n, seed, limit, down, ck, cl, cv, shift, stats,
                     break
                 score += r
                 steps += 1
-                b = spawn(a)
+                b = spawn(a, st)
         else:
             while True:
                 d = search_root(W, L, tbl, b, limit, down, ck, cl, cv, shift, stats, buf, sc)
@@ -280,7 +280,7 @@ def play_games_kernel(W, L, tbl, n, seed, limit, down, ck, cl, cv, shift, stats,
                 a, r = move(b, d, tbl)
                 score += r
                 steps += 1
-                b = spawn(a)
+                b = spawn(a, st)
         scores_out[g] = score
         moves_out[g] = steps
         maxexp_out[g] = max_exp(b)
