@@ -96,9 +96,9 @@ def cmd_bench(argv: list[str], services: Services) -> int:
             depth_limits(args.limit, args.ply)
             move_times(args.scores, args.ply, args.limit, args.downgrade, args.seed, args.every)
             return 0
-        if args.training and (not args.vs_tdl2048 or args.scores):
-            raise TdplayError("--training goes with --vs-tdl2048 BINARY and without --scores")
-        if args.vs_tdl2048 and args.training:
+        if args.training:
+            if not args.vs_tdl2048 or args.scores:
+                raise TdplayError("--training goes with --vs-tdl2048 BINARY and without --scores")
             from games.g2048.versus_tdl2048 import training_side_by_side
             training_side_by_side(args.vs_tdl2048, args.games, args.seed, args.rounds, [sys.executable, "-m", "scripts.cli"])
             return 0

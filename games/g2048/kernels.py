@@ -265,9 +265,15 @@ def rng_next(st):
 
 
 @njit(cache=True, inline="always")
+def _below(z, n):
+    """An integer in [0, n) (n < 2**32) from the high 32 bits of the draw ``z``: (high * n) >> 32."""
+    return np.int64(((z >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+
+
+@njit(cache=True, inline="always")
 def rng_below(st, n):
-    """A uniform integer in [0, n) (n < 2**32) from one draw: (high 32 bits * n) >> 32."""
-    return np.int64(((rng_next(st) >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+    """A uniform integer in [0, n) (n < 2**32) from one draw."""
+    return _below(rng_next(st), n)
 
 
 @njit(cache=True, inline="always")
@@ -276,10 +282,9 @@ def spawn(b, st):
     n = count_empty(b)
     if n == 0:
         return b
-    z = rng_next(st)
-    k = np.int64(((z >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+    z = rng_next(st)       # one draw: its high bits pick the cell, its low bits the tile
     e = 1 if (z & _LOW32) < _TWO_BELOW else 2
-    return place(b, k, e)
+    return place(b, _below(z, n), e)
 
 
 @njit(cache=True)

@@ -303,18 +303,18 @@ def generate_preset_kernels() -> str:
         out += ["", "", "@njit(cache=True)", f"def value{pid}(W, b):"] + prologue
         out.append(f"    return ((_sum{pid}(W, b) + _sum{pid}(W, h)) + (_sum{pid}(W, v) + _sum{pid}(W, hv))\n"
                    f"            + ((_sum{pid}(W, tb) + _sum{pid}(W, th)) + (_sum{pid}(W, tv) + _sum{pid}(W, thv))))")
-        out += ["", "", '@njit(cache=True, inline="always")', f"def indices{pid}(b, out, o):"] + prologue
-        for k, sv in enumerate(syms):
-            out.append(f"    s = {sv}")
-            for j, e in enumerate(exprs):
-                out.append(f"    out[o + {k * P + j}] = {e}")
-        # the same, each weight prefetched as soon as its index is known (from the register, not reloaded
-        # from ``out`` afterwards): 1-ply play 7-9% and training 3-6% faster in one process, same results
-        out += ["", "", '@njit(cache=True, inline="always")', f"def indices_prefetch{pid}(W, b, out, o):"] + prologue
-        for k, sv in enumerate(syms):
-            out.append(f"    s = {sv}")
-            for j, e in enumerate(exprs):
-                out += [f"    i = {e}", f"    out[o + {k * P + j}] = i", "    prefetch(W, i)"]
+        # indices_prefetch<id> is indices<id> with each weight prefetched as soon as its index is known
+        # (from the register, not reloaded from ``out`` afterwards): 1-ply play 7-9% and training 3-6%
+        # faster in one process, same results
+        for name, args, fetch in ((f"indices{pid}", "b, out, o", False), (f"indices_prefetch{pid}", "W, b, out, o", True)):
+            out += ["", "", '@njit(cache=True, inline="always")', f"def {name}({args}):"] + prologue
+            for k, sv in enumerate(syms):
+                out.append(f"    s = {sv}")
+                for j, e in enumerate(exprs):
+                    if fetch:
+                        out += [f"    i = {e}", f"    out[o + {k * P + j}] = i", "    prefetch(W, i)"]
+                    else:
+                        out.append(f"    out[o + {k * P + j}] = {e}")
         F = 8 * P
         out += ["", "", '@njit(cache=True, inline="always")', f"def value_at{pid}(W, buf, o):"]
         imgs = []

@@ -31,6 +31,12 @@ def _run_measured(argv: list[str]) -> tuple[float, str]:
     return usage.ru_utime + usage.ru_stime, out
 
 
+def _check_executable(binary: str) -> None:
+    import shutil
+    if shutil.which(binary) is None and not os.access(binary, os.X_OK):
+        raise TdplayError(f"{binary!r} is not an executable (build TDL2048 and give its binary)")
+
+
 def _tdl2048_average(out: str) -> float:
     import re
     found = re.findall(r"^total:\s+avg=(\d+)", out, flags=re.M)
@@ -74,8 +80,7 @@ def side_by_side(model: str, binary: str, games: int, ply: int, seed: int, round
     import sys
     import tempfile
     f = out or sys.stdout
-    if shutil.which(binary) is None and not os.access(binary, os.X_OK):
-        raise TdplayError(f"{binary!r} is not an executable (build TDL2048 and give its binary)")
+    _check_executable(binary)
     net, _ = load_model(model)
     folder = tempfile.mkdtemp(prefix="tdplay-tdl2048-")
     weights = model if is_tdl2048_file(model) else os.path.join(folder, "weights.w")
@@ -141,19 +146,21 @@ def _tdl2048_training_moves(out: str) -> int:
     return int(round(sum(int(ms) * float(ops) / 1000.0 for ms, ops in blocks)))
 
 
-def _tdplay_training_moves(folder: str) -> tuple[int, float]:
-    """(moves played, the last chunk's mean score) of a ``tdplay train 2048`` run, from its metrics.csv."""
+def _tdplay_training_moves(folder: str) -> tuple[int, float, int]:
+    """(moves played, the last chunk's mean score, that chunk's games) of a ``tdplay train 2048`` run, from
+    its metrics.csv."""
     import csv
     path = os.path.join(folder, "metrics.csv")
     if not os.path.isfile(path):
         raise TdplayError(f"tdplay wrote no {path}")
-    moves, done, last = 0.0, 0, float("nan")
+    moves, done, last, chunk = 0.0, 0, float("nan"), 0
     with open(path, newline="") as fh:
         for row in csv.DictReader(fh):
             games = int(row["games"])
-            moves += (games - done) * float(row["mean_length"])
+            chunk = games - done
+            moves += chunk * float(row["mean_length"])
             done, last = games, float(row["mean_return"])
-    return int(round(moves)), last
+    return int(round(moves)), last, chunk
 
 
 def training_side_by_side(binary: str, games: int, seed: int, rounds: int, tdplay_argv: list[str],
@@ -168,8 +175,7 @@ def training_side_by_side(binary: str, games: int, seed: int, rounds: int, tdpla
     f = out or sys.stdout
     if games % 1000:
         raise TdplayError(f"--games {games}: TDL2048 trains in thousands of games; give a multiple of 1000")
-    if shutil.which(binary) is None and not os.access(binary, os.X_OK):
-        raise TdplayError(f"{binary!r} is not an executable (build TDL2048 and give its binary)")
+    _check_executable(binary)
     folder = tempfile.mkdtemp(prefix="tdplay-tdl2048-train-")
     train = tdplay_argv + ["train", "2048", "--set", "patterns=4x6patt", "--set", "alpha=0.1", "--eval-every", "0",
                            "--no-plot"]
@@ -181,19 +187,19 @@ def training_side_by_side(binary: str, games: int, seed: int, rounds: int, tdpla
             s = seed + r
             ours_dir = os.path.join(folder, f"tdplay-{r}")
             ours_cpu, _ = _run_measured(train + ["--games", str(games), "--seed", str(s), "--out", ours_dir])
+            theirs_net = os.path.join(folder, f"tdl2048-{r}.w")
             theirs_cpu, theirs_out = _run_measured([binary, "-n", "4x6patt", "-a", "0.1", "-t", str(games // 1000),
-                                                    "-s", str(s), "-o", os.path.join(folder, f"tdl2048-{r}.w")])
-            ours_moves, ours_score = _tdplay_training_moves(ours_dir)
+                                                    "-s", str(s), "-o", theirs_net])
+            ours_moves, ours_score, last_chunk = _tdplay_training_moves(ours_dir)
             row = {"round": r + 1, "seed": s, "tdplay_cpu_s": ours_cpu, "tdl2048_cpu_s": theirs_cpu,
                    "tdplay_moves": ours_moves, "tdl2048_moves": _tdl2048_training_moves(theirs_out),
                    "tdplay_last_score": ours_score}
             row["per_move"] = _per_move(row)
             rows.append(row)
-            print(_round_line(row, f", last 1,000 games' mean score {ours_score:,.0f}"), file=f, flush=True)
-            shutil.rmtree(ours_dir, ignore_errors=True)
-            for name in os.listdir(folder):
-                if name.endswith(".w"):
-                    os.remove(os.path.join(folder, name))
+            print(_round_line(row, f", last {last_chunk:,} games' mean score {ours_score:,.0f}"), file=f, flush=True)
+            shutil.rmtree(ours_dir, ignore_errors=True)           # two nets of 268 MB a round: not kept
+            if os.path.exists(theirs_net):
+                os.remove(theirs_net)
         _summary(rows, f"TD(0) training of 4x6patt, {games:,} games from scratch, {rounds} rounds",
                  "each writing its net", f)
         return rows
